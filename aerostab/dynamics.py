@@ -21,19 +21,12 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from aerostab.environment.orbit import Environment, sample_environment
-from aerostab.rotations import (
-    dcm_from_quaternion,
-    matvec,
-    normalise,
-    quaternion_derivative,
-    quaternion_from_dcm,
-    safe_arccos,
-    solve_3x3,
-)
+from aerostab import components
+from aerostab.environment.orbit import Environment, sample_environment_components
+from aerostab.rotations import quaternion_from_dcm, safe_arccos
 from aerostab.spacecraft import Spacecraft
 from aerostab.torques.aerodynamic import AerodynamicTorque, projected_area_m2
-from aerostab.torques.base import AbstractTorque, total_torque
+from aerostab.torques.base import AbstractTorque, total_torque_components
 
 STATE_SIZE = 9
 
@@ -64,14 +57,57 @@ class AttitudeModel(eqx.Module):
         return self.environment.orbit.decay or any(isinstance(t, AerodynamicTorque) for t in self.torques)
 
 
-def environment_at(model: AttitudeModel, y, face_signs=None):
-    state = AttitudeState.from_vector(y)
+def _environment_altitude_m(model: AttitudeModel, altitude_m):
+    """Altitude the environment is evaluated at: the state's with decay, else the orbit's (H ≡ H0).
+
+    Without decay ``y[7]`` is carried unchanged; using the orbit's altitude makes density, speed
+    and orbital rate constants of the integration instead of per-realisation work at every stage.
+    """
+    orbit = model.environment.orbit
+    return altitude_m if orbit.decay else orbit.altitude_m
+
+
+def environment_at_components(model: AttitudeModel, y, face_signs=None):
+    """``(state, env)`` for a state given as a tuple of its 9 components (see :mod:`aerostab.components`)."""
+    q, omega, altitude, u = y[0:4], y[4:7], y[7], y[8]
     # RK stages see |q| != 1; an unnormalised q would give a DCM that is no rotation, and
     # torques that depend on |q| (spurious sign changes of ê_i inside steps)
-    dcm_BN = dcm_from_quaternion(normalise(state.q_BN)).T
-    return state, sample_environment(
-        model.environment, dcm_BN, state.altitude_m, state.argument_of_latitude_rad, face_signs
+    dcm_BN_rows = components.transpose(components.dcm_NB_rows(components.normalise(q)))
+    env = sample_environment_components(
+        model.environment, dcm_BN_rows, _environment_altitude_m(model, altitude), u, face_signs
     )
+    return AttitudeState(components.stack(q), components.stack(omega), altitude, u), env
+
+
+def environment_at(model: AttitudeModel, y, face_signs=None):
+    """``(AttitudeState, EnvironmentSample)`` at the state vector ``y`` (9,)."""
+    return environment_at_components(model, components.split(y), face_signs)
+
+
+def rhs_components(model: AttitudeModel, t, y, face_signs=None):
+    """:func:`rhs` on a state given as a tuple of 9 components; returns the 9 derivatives (tuple).
+
+    This is the form the integrator calls (one fused loop under ``vmap``, see
+    :mod:`aerostab.components`).
+    """
+    state, env = environment_at_components(model, y, face_signs)
+    sc = model.spacecraft
+    omega = y[4:7]
+    inertia = components.matrix_rows(sc.inertia_kg_m2)
+    torque_B = total_torque_components(model.torques, t, state, env, sc)
+    gyroscopic = components.cross(omega, components.matvec(inertia, omega))
+    omega_dot = components.matvec(components.inverse_rows(inertia), components.sub(torque_B, gyroscopic))
+    q_dot = components.quaternion_derivative(y[0:4], omega)
+    orbit = model.environment.orbit
+    altitude = _environment_altitude_m(model, y[7])
+    if orbit.decay:
+        area = projected_area_m2(sc, env.flow_direction_B, env.face_signs)
+        ballistic = sc.drag_coefficient * area / sc.mass_kg
+        altitude_dot = -ballistic * env.density_kg_m3 * jnp.sqrt(orbit.mu_m3_s2 * (orbit.earth_radius_m + altitude))
+    else:
+        altitude_dot = jnp.zeros_like(y[7])
+    u_dot = orbit.orbital_rate(altitude) + jnp.zeros_like(y[8])
+    return (*q_dot, *omega_dot, altitude_dot, u_dot)
 
 
 def rhs(model: AttitudeModel, t, y, face_signs=None):
@@ -80,29 +116,26 @@ def rhs(model: AttitudeModel, t, y, face_signs=None):
     ``face_signs`` (3,) freezes ``sign(ê_i)`` in the projected area (used by the integrator
     on steps that end on a face crossing); ``None`` uses the actual signs.
     """
-    state, env = environment_at(model, y, face_signs)
-    sc = model.spacecraft
-    inertia = sc.inertia_kg_m2
-    torque_B = total_torque(model.torques, t, state, env, sc)
-    omega = state.omega_B
-    omega_dot = solve_3x3(inertia, torque_B - jnp.cross(omega, matvec(inertia, omega)))
-    q_dot = quaternion_derivative(state.q_BN, omega)
-    orbit = model.environment.orbit
-    if orbit.decay:
-        area = projected_area_m2(sc, env.flow_direction_B, env.face_signs)
-        ballistic = sc.drag_coefficient * area / sc.mass_kg
-        altitude_dot = (
-            -ballistic * env.density_kg_m3 * jnp.sqrt(orbit.mu_m3_s2 * (orbit.earth_radius_m + state.altitude_m))
-        )
-    else:
-        altitude_dot = jnp.zeros_like(state.altitude_m)
-    u_dot = orbit.orbital_rate(state.altitude_m)
-    return jnp.concatenate([q_dot, omega_dot, jnp.stack([altitude_dot, u_dot])])
+    return components.stack(rhs_components(model, t, components.split(y), face_signs))
 
 
 def flow_direction_B(model: AttitudeModel, y):
     """ê: unit velocity relative to the atmosphere in body axes (SPEC §3)."""
     return environment_at(model, y)[1].flow_direction_B
+
+
+def flow_direction_and_rate_components_B(model: AttitudeModel, y):
+    """:func:`flow_direction_and_rate_B` for a state given by components; returns two component tuples."""
+    orbit = model.environment.orbit
+    altitude = _environment_altitude_m(model, y[7])
+    u = y[8]
+    dcm_BN_rows = components.transpose(components.dcm_NB_rows(components.normalise(y[0:4])))
+    flow_N, dflow_du = jax.jvp(
+        lambda angle: orbit.flow_direction_components_N(altitude, angle)[0], (u,), (jnp.ones_like(u),)
+    )
+    e = components.matvec(dcm_BN_rows, flow_N)
+    turning = components.matvec(dcm_BN_rows, components.scale(orbit.orbital_rate(altitude), dflow_du))
+    return e, components.sub(turning, components.cross(y[4:7], e))
 
 
 def flow_direction_and_rate_B(model: AttitudeModel, y):
@@ -113,19 +146,8 @@ def flow_direction_and_rate_B(model: AttitudeModel, y):
     is left out (this is used to predict face crossings and to interpolate cos α, where it
     changes nothing measurable).
     """
-    state, env = environment_at(model, y)
-    orbit = model.environment.orbit
-
-    def flow_N(u):
-        r_N, v_N = orbit.position_velocity_N(state.altitude_m, u)
-        v_rel_N = orbit.relative_velocity_N(r_N, v_N)
-        return v_rel_N / jnp.linalg.norm(v_rel_N)
-
-    u = state.argument_of_latitude_rad
-    _, dflow_du = jax.jvp(flow_N, (u,), (jnp.ones_like(u),))
-    e = env.flow_direction_B
-    e_dot = -jnp.cross(state.omega_B, e) + matvec(env.dcm_BN, dflow_du * orbit.orbital_rate(state.altitude_m))
-    return e, e_dot
+    e, e_dot = flow_direction_and_rate_components_B(model, components.split(y))
+    return components.stack(e), components.stack(e_dot)
 
 
 def angle_of_attack_and_spin(model: AttitudeModel, y):

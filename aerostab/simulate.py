@@ -31,7 +31,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aerostab.dynamics import AttitudeModel, flow_direction_and_rate_B, planar_rhs, rhs
+from aerostab import components
+from aerostab.dynamics import (
+    AttitudeModel,
+    flow_direction_and_rate_components_B,
+    planar_rhs,
+    rhs,
+    rhs_components,
+)
 from aerostab.rotations import safe_arccos
 
 
@@ -84,7 +91,11 @@ class SimulationResult(eqx.Module):
 
 
 def _hermite_minimum(t0, c0, dc0, t1, c1, dc1):
-    """Minimum over [t0, t1] of the cubic Hermite interpolant of c(t), and its time."""
+    """Minimum over [t0, t1] of the cubic Hermite interpolant of c(t), and its time.
+
+    Candidates: both ends and the real roots of p'(s) inside (0, 1); a running selection over
+    them (no arrays: see :mod:`aerostab.components`).
+    """
     dt = t1 - t0
     m0, m1 = dc0 * dt, dc1 * dt
     # p(s) = c0 h00 + m0 h10 + c1 h01 + m1 h11; p'(s) = A s² + B s + C
@@ -93,30 +104,36 @@ def _hermite_minimum(t0, c0, dc0, t1, c1, dc1):
     C = m0
     disc = B * B - 4.0 * A * C
     sqrt_disc = jnp.sqrt(jnp.where(disc > 0.0, disc, 1.0))  # safe for autodiff where disc <= 0
-    safe_A = jnp.where(jnp.abs(A) > 1e-300, A, 1.0)
-    quad_roots = jnp.stack([(-B + sqrt_disc) / (2.0 * safe_A), (-B - sqrt_disc) / (2.0 * safe_A)])
-    linear_root = jnp.where(jnp.abs(B) > 1e-300, -C / jnp.where(jnp.abs(B) > 1e-300, B, 1.0), 0.0)
-    roots = jnp.where(jnp.abs(A) > 1e-300, quad_roots, jnp.stack([linear_root, linear_root]))
-    valid = (disc > 0.0) & (roots > 0.0) & (roots < 1.0) & (dt > 0.0)
-    s = jnp.concatenate([jnp.array([0.0, 1.0]), jnp.where(valid, roots, 0.0)])
+    quadratic = jnp.abs(A) > 1e-300
+    linear = jnp.abs(B) > 1e-300
+    safe_A = jnp.where(quadratic, A, 1.0)
+    linear_root = jnp.where(linear, -C / jnp.where(linear, B, 1.0), 0.0)
 
     def p(s):
         s2, s3 = s * s, s * s * s
         return c0 * (2 * s3 - 3 * s2 + 1) + m0 * (s3 - 2 * s2 + s) + c1 * (-2 * s3 + 3 * s2) + m1 * (s3 - s2)
 
-    values = p(s)
-    k = jnp.argmin(values)
-    return values[k], t0 + s[k] * dt
+    end_is_lower = c1 < c0
+    best, best_s = jnp.where(end_is_lower, c1, c0), jnp.where(end_is_lower, 1.0, 0.0)
+    for sign in (1.0, -1.0):
+        root = jnp.where(quadratic, (-B + sign * sqrt_disc) / (2.0 * safe_A), linear_root)
+        valid = (disc > 0.0) & (root > 0.0) & (root < 1.0) & (dt > 0.0)
+        root = jnp.where(valid, root, 0.0)
+        value = p(root)
+        better = valid & (value < best)
+        best, best_s = jnp.where(better, value, best), jnp.where(better, root, best_s)
+    return best, t0 + best_s * dt
 
 
 def _rk4_step(model, t, y, dt, face_signs):
-    k1 = rhs(model, t, y, face_signs)
-    k2 = rhs(model, t + 0.5 * dt, y + 0.5 * dt * k1, face_signs)
-    k3 = rhs(model, t + 0.5 * dt, y + 0.5 * dt * k2, face_signs)
-    k4 = rhs(model, t + dt, y + dt * k3, face_signs)
-    y_new = y + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    q = y_new[0:4]
-    return y_new.at[0:4].set(q / jnp.linalg.norm(q)), k1
+    """One RK4 step on the state's components (tuple of 9); returns the new state and k1."""
+    k1 = rhs_components(model, t, y, face_signs)
+    k2 = rhs_components(model, t + 0.5 * dt, components.axpy(0.5 * dt, k1, y), face_signs)
+    k3 = rhs_components(model, t + 0.5 * dt, components.axpy(0.5 * dt, k2, y), face_signs)
+    k4 = rhs_components(model, t + dt, components.axpy(dt, k3, y), face_signs)
+    increment = tuple(a + 2.0 * b + 2.0 * c + d for a, b, c, d in zip(k1, k2, k3, k4, strict=True))
+    y_new = components.axpy(dt / 6.0, increment, y)
+    return (*components.normalise(y_new[0:4]), *y_new[4:]), k1
 
 
 def simulate(
@@ -143,7 +160,7 @@ def simulate(
 
     def step(carry, k):
         t, y, prev, best, counts = carry
-        e, e_dot = flow_direction_and_rate_B(model, y)
+        e, e_dot = flow_direction_and_rate_components_B(model, y)
         # running minimum of cos α on the previous step (cubic Hermite between step points)
         t_prev, c_prev, dc_prev = prev
         c_min, t_min = _hermite_minimum(t_prev, c_prev, dc_prev, t, e[0], e_dot[0])
@@ -153,10 +170,11 @@ def simulate(
         remaining_time = jnp.maximum(t_end - t, 0.0)
         if locate:
             # |ê_i| below 1e-12 is round-off (e.g. planar motion): its kink changes nothing measurable
-            approaching = (e * e_dot < 0.0) & (jnp.abs(e) > 1e-12)
-            tau = jnp.where(approaching, -e / jnp.where(approaching, e_dot, 1.0), jnp.inf)
-            tau = jnp.where(tau > tau_floor, tau, jnp.inf)
-            tau_first = jnp.min(tau)
+            tau_first = jnp.inf
+            for e_i, e_dot_i in zip(e, e_dot, strict=True):
+                approaching = (e_i * e_dot_i < 0.0) & (jnp.abs(e_i) > 1e-12)
+                tau = jnp.where(approaching, -e_i / jnp.where(approaching, e_dot_i, 1.0), jnp.inf)
+                tau_first = jnp.minimum(tau_first, jnp.where(tau > tau_floor, tau, jnp.inf))
             # never fall behind: the remaining iterations at full steps must reach the horizon
             iterations_left = n_steps - k - 1
             must_cover = jnp.maximum(remaining_time - iterations_left * h, 0.0)
@@ -164,23 +182,27 @@ def simulate(
             dt = jnp.clip(wanted, must_cover, jnp.minimum(h, remaining_time))
             shortened = (tau_first < h) & (tau_first <= remaining_time)
             located = shortened & (tau_first >= must_cover)
-            face_signs = jnp.sign(e + 0.5 * dt * e_dot)
-            face_signs = jnp.where(face_signs == 0.0, 1.0, face_signs)
+            face_signs = components.stack(
+                tuple(
+                    jnp.where(e_i + 0.5 * dt * e_dot_i < 0.0, -1.0, 1.0) for e_i, e_dot_i in zip(e, e_dot, strict=True)
+                )
+            )
             counts = (counts[0] + located, counts[1] + (shortened & ~located))
         else:
             dt = jnp.minimum(h, remaining_time)
             face_signs = None
         y_new, k1 = _rk4_step(model, t, y, dt, face_signs)
         carry = (t + dt, y_new, (t, e[0], e_dot[0]), best, counts)
-        out = (t, y, k1) if keep_history else None
+        out = (t, components.stack(y), components.stack(k1)) if keep_history else None
         return carry, out
 
-    y0 = jnp.asarray(y0, dtype=float)
-    e0, e_dot0 = flow_direction_and_rate_B(model, y0)
+    y0 = components.split(jnp.asarray(y0, dtype=float))
+    e0, e_dot0 = flow_direction_and_rate_components_B(model, y0)
     t0 = jnp.asarray(t0_s, dtype=float)
     init = (t0, y0, (t0, e0[0], e_dot0[0]), (e0[0], t0), (jnp.array(0), jnp.array(0)))
     (t, y, prev, best, counts), history = jax.lax.scan(step, init, jnp.arange(n_steps))
-    e1, e_dot1 = flow_direction_and_rate_B(model, y)
+    e1, e_dot1 = flow_direction_and_rate_components_B(model, y)
+    y = components.stack(y)
     c_min, t_min = _hermite_minimum(prev[0], prev[1], prev[2], t, e1[0], e_dot1[0])
     better = c_min < best[0]
     best = (jnp.where(better, c_min, best[0]), jnp.where(better, t_min, best[1]))

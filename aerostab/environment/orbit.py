@@ -19,9 +19,10 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from aerostab import components
 from aerostab.constants import EARTH_MU_M3_S2, EARTH_RADIUS_M, EARTH_ROTATION_RATE_RAD_S
 from aerostab.environment.atmosphere import AbstractAtmosphere, load_table_atmosphere
-from aerostab.rotations import matvec
+from aerostab.trig import sin_cos
 
 
 class CircularOrbit(eqx.Module):
@@ -78,14 +79,26 @@ class CircularOrbit(eqx.Module):
         normal = jnp.stack([si * sO, -si * cO, ci])
         return node, jnp.cross(normal, node), normal
 
+    def position_velocity_components_N(self, altitude_m, argument_of_latitude_rad):
+        """``(r̂, R, v̂, V)``: unit radius and unit velocity as component tuples, radius [m], speed [m/s]."""
+        node, perp, _ = self.plane_axes_N()
+        su, cu = sin_cos(argument_of_latitude_rad)
+        r_hat = tuple(cu * node[i] + su * perp[i] for i in range(3))
+        v_hat = tuple(cu * perp[i] - su * node[i] for i in range(3))
+        return r_hat, self.earth_radius_m + altitude_m, v_hat, self.speed(altitude_m)
+
     def position_velocity_N(self, altitude_m, argument_of_latitude_rad):
         """Inertial position [m] and velocity [m/s] on the circular orbit."""
-        node, perp, _ = self.plane_axes_N()
-        cu, su = jnp.cos(argument_of_latitude_rad), jnp.sin(argument_of_latitude_rad)
-        radius = self.earth_radius_m + altitude_m
-        r_hat = cu * node + su * perp
-        v_hat = -su * node + cu * perp
-        return radius * r_hat, self.speed(altitude_m) * v_hat
+        r_hat, radius, v_hat, speed = self.position_velocity_components_N(altitude_m, argument_of_latitude_rad)
+        return components.stack(components.scale(radius, r_hat)), components.stack(components.scale(speed, v_hat))
+
+    def relative_velocity_components_N(self, r_hat, radius_m, v_hat, speed_m_s):
+        """Velocity relative to the atmosphere [m/s] as components: ``V v̂ − ω_E ẑ × R r̂`` if co-rotating."""
+        velocity = components.scale(speed_m_s, v_hat)
+        if not self.corotation:
+            return velocity
+        spin = self.earth_rotation_rate_rad_s * radius_m
+        return (velocity[0] + spin * r_hat[1], velocity[1] - spin * r_hat[0], velocity[2])
 
     def relative_velocity_N(self, position_N, velocity_N):
         """Velocity relative to the atmosphere [m/s]: ``v − ω_E ẑ × r`` if co-rotating, else v."""
@@ -93,6 +106,15 @@ class CircularOrbit(eqx.Module):
             return velocity_N
         omega_earth_N = jnp.stack([0.0, 0.0, self.earth_rotation_rate_rad_s])
         return velocity_N - jnp.cross(omega_earth_N, position_N)
+
+    def flow_direction_components_N(self, altitude_m, argument_of_latitude_rad):
+        """``(ê_N, V_rel, r̂_N)``: unit flow direction and unit radius (components), relative speed [m/s]."""
+        r_hat, radius, v_hat, speed = self.position_velocity_components_N(altitude_m, argument_of_latitude_rad)
+        v_rel = self.relative_velocity_components_N(r_hat, radius, v_hat, speed)
+        if not self.corotation:
+            return v_hat, speed, r_hat
+        speed_rel = jnp.sqrt(components.dot(v_rel, v_rel))
+        return components.scale(1.0 / speed_rel, v_rel), speed_rel, r_hat
 
     def dcm_NO(self, altitude_m, argument_of_latitude_rad):
         """Columns: orbital-frame axes (flow, zenith, e1 × e2) in inertial components."""
@@ -154,22 +176,31 @@ class EnvironmentSample(eqx.Module):
 def sample_environment(
     environment: Environment, dcm_BN, altitude_m, argument_of_latitude_rad, face_signs=None
 ) -> EnvironmentSample:
-    """Evaluate the environment once for a right-hand-side call."""
+    """Evaluate the environment once for a right-hand-side call (``dcm_BN`` a (3, 3) array)."""
+    return sample_environment_components(
+        environment, components.matrix_rows(dcm_BN), altitude_m, argument_of_latitude_rad, face_signs
+    )
+
+
+def sample_environment_components(
+    environment: Environment, dcm_BN_rows, altitude_m, argument_of_latitude_rad, face_signs=None
+) -> EnvironmentSample:
+    """:func:`sample_environment` with the rotation given by rows (the form the RHS computes it in)."""
     orbit = environment.orbit
-    r_N, v_N = orbit.position_velocity_N(altitude_m, argument_of_latitude_rad)
-    v_rel_N = orbit.relative_velocity_N(r_N, v_N)
-    speed_rel = jnp.linalg.norm(v_rel_N)
+    flow_N, speed_rel, r_hat_N = orbit.flow_direction_components_N(altitude_m, argument_of_latitude_rad)
     density = environment.atmosphere.density(altitude_m)
-    flow_direction_B = matvec(dcm_BN, v_rel_N / speed_rel)
+    flow_B = components.matvec(dcm_BN_rows, flow_N)
+    flow_direction_B = components.stack(flow_B)
+    r_hat, radius, v_hat, speed = orbit.position_velocity_components_N(altitude_m, argument_of_latitude_rad)
     return EnvironmentSample(
-        dcm_BN=dcm_BN,
+        dcm_BN=jnp.stack([components.stack(row) for row in dcm_BN_rows]),
         flow_direction_B=flow_direction_B,
-        radius_unit_B=matvec(dcm_BN, r_N / jnp.linalg.norm(r_N)),
+        radius_unit_B=components.stack(components.matvec(dcm_BN_rows, r_hat_N)),
         dynamic_pressure_Pa=0.5 * density * speed_rel**2,
         density_kg_m3=density,
         speed_rel_m_s=speed_rel,
         orbital_rate_rad_s=orbit.orbital_rate(altitude_m),
-        position_N=r_N,
-        velocity_N=v_N,
-        face_signs=jnp.sign(flow_direction_B) if face_signs is None else face_signs,
+        position_N=components.stack(components.scale(radius, r_hat)),
+        velocity_N=components.stack(components.scale(speed, v_hat)),
+        face_signs=components.stack(tuple(jnp.sign(e) for e in flow_B)) if face_signs is None else face_signs,
     )

@@ -17,6 +17,7 @@ right-hand side (see :mod:`aerostab.simulate`).
 
 import jax.numpy as jnp
 
+from aerostab import components
 from aerostab.torques.base import AbstractTorque
 
 
@@ -26,15 +27,18 @@ def projected_area_m2(spacecraft, flow_direction_B, face_signs=None):
     ``face_signs`` (3,) replaces ``sign(ê_i)`` when given (frozen-sign stepping).
     """
     signs = jnp.sign(flow_direction_B) if face_signs is None else face_signs
-    return jnp.sum(signs * flow_direction_B * spacecraft.face_areas_m2)
+    e, s, areas = (components.split(v) for v in (flow_direction_B, signs, spacecraft.face_areas_m2))
+    return components.dot(tuple(s_i * e_i for s_i, e_i in zip(s, e, strict=True)), areas)
 
 
 class AerodynamicTorque(AbstractTorque):
     """Torque of the free-molecular drag about the CM [N·m], body axes (SPEC §4)."""
 
     def __call__(self, t, state, env, spacecraft):
-        e = env.flow_direction_B
-        area = projected_area_m2(spacecraft, e, env.face_signs)
-        force_B = -spacecraft.drag_coefficient * env.dynamic_pressure_Pa * area * e
-        r_cp_B = jnp.stack([-spacecraft.cp_offset_m, 0.0, 0.0])
-        return jnp.cross(r_cp_B, force_B)
+        area = projected_area_m2(spacecraft, env.flow_direction_B, env.face_signs)
+        force_B = components.scale(
+            -spacecraft.drag_coefficient * env.dynamic_pressure_Pa * area, components.split(env.flow_direction_B)
+        )
+        # r_cp × F with r_cp = (−Δx, 0, 0), written out (components, see aerostab.components)
+        dx = spacecraft.cp_offset_m
+        return components.stack((jnp.zeros_like(force_B[0]), dx * force_B[2], -dx * force_B[1]))

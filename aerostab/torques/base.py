@@ -5,6 +5,8 @@ import abc
 import equinox as eqx
 import jax.numpy as jnp
 
+from aerostab import components
+
 
 class AbstractTorque(eqx.Module):
     """A torque model: ``torque(t, state, env, spacecraft)`` → torque about the CM [N·m], body axes.
@@ -17,9 +19,14 @@ class AbstractTorque(eqx.Module):
     def __call__(self, t, state, env, spacecraft): ...
 
 
-def total_torque(torques, t, state, env, spacecraft):
-    """Sum of a tuple of torques [N·m] (zero for an empty tuple: torque-free motion)."""
-    total = jnp.zeros(3)
+def total_torque_components(torques, t, state, env, spacecraft):
+    """Sum of a tuple of torques [N·m] as components (zero for an empty tuple: torque-free motion)."""
+    total = (jnp.zeros(()),) * 3
     for torque in torques:
-        total = total + torque(t, state, env, spacecraft)
+        total = components.add(total, components.split(torque(t, state, env, spacecraft)))
     return total
+
+
+def total_torque(torques, t, state, env, spacecraft):
+    """Sum of a tuple of torques [N·m], body axes (3,)."""
+    return components.stack(total_torque_components(torques, t, state, env, spacecraft))
