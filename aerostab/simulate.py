@@ -52,11 +52,14 @@ class Integrator(eqx.Module):
         extra_steps: extra scan iterations for the crossings; ``None`` → ``ceil(0.1 T/h) + 64``.
             Crossings per step ≈ (rotation rate × h)/π per face pair, a few percent at the steps
             that resolve the motion; a run that needs more reports ``unlocated_crossings``.
+        unroll_stages: write the RK4 stages out instead of scanning over them: about 15 % more
+            throughput for about twice the compile time (worth it for long runs).
     """
 
     step_s: float = eqx.field(static=True, default=0.5)
     locate_face_crossings: bool = eqx.field(static=True, default=True)
     extra_steps: int | None = eqx.field(static=True, default=None)
+    unroll_stages: bool = eqx.field(static=True, default=False)
 
     def n_steps(self, horizon_s: float) -> int:
         base = math.ceil(horizon_s / self.step_s - 1e-9)
@@ -125,14 +128,33 @@ def _hermite_minimum(t0, c0, dc0, t1, c1, dc1):
     return best, t0 + best_s * dt
 
 
-def _rk4_step(model, t, y, dt, face_signs):
-    """One RK4 step on the state's components (tuple of 9); returns the new state and k1."""
-    k1 = rhs_components(model, t, y, face_signs)
-    k2 = rhs_components(model, t + 0.5 * dt, components.axpy(0.5 * dt, k1, y), face_signs)
-    k3 = rhs_components(model, t + 0.5 * dt, components.axpy(0.5 * dt, k2, y), face_signs)
-    k4 = rhs_components(model, t + dt, components.axpy(dt, k3, y), face_signs)
-    increment = tuple(a + 2.0 * b + 2.0 * c + d for a, b, c, d in zip(k1, k2, k3, k4, strict=True))
-    y_new = components.axpy(dt / 6.0, increment, y)
+#: Classic RK4 as a tableau: stage i evaluates f at (t + c_i h, y + a_i h k_{i-1}) and adds b_i k_i.
+_RK4_A = (0.0, 0.5, 0.5, 1.0)
+_RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
+
+
+def _rk4_step(model, t, y, dt, face_signs, unroll_stages):
+    """One RK4 step on the state's components (tuple of 9); returns the new state and k1.
+
+    By default stages 2–4 run as a scan over the tableau, so the right-hand side is compiled
+    twice instead of four times (half the compile time); ``unroll_stages`` writes them out,
+    which XLA fuses better (faster per step, slower to compile; see ``docs/integrator.md``).
+    """
+    k1 = rhs_components(model, t, y, face_signs)  # shares its terms with dê/dt at the step start
+
+    def stage(carry, coefficients):
+        k_previous, increment = carry
+        a, b = coefficients
+        k = rhs_components(model, t + a * dt, components.axpy(a * dt, k_previous, y), face_signs)
+        return (k, components.axpy(b, k, increment)), None
+
+    carry = (k1, components.scale(_RK4_B[0], k1))
+    if unroll_stages:
+        for coefficients in zip(_RK4_A[1:], _RK4_B[1:], strict=True):
+            carry, _ = stage(carry, coefficients)
+    else:
+        carry, _ = jax.lax.scan(stage, carry, (jnp.asarray(_RK4_A[1:]), jnp.asarray(_RK4_B[1:])))
+    y_new = components.axpy(dt, carry[1], y)
     return (*components.normalise(y_new[0:4]), *y_new[4:]), k1
 
 
@@ -191,7 +213,7 @@ def simulate(
         else:
             dt = jnp.minimum(h, remaining_time)
             face_signs = None
-        y_new, k1 = _rk4_step(model, t, y, dt, face_signs)
+        y_new, k1 = _rk4_step(model, t, y, dt, face_signs, integrator.unroll_stages)
         carry = (t + dt, y_new, (t, e[0], e_dot[0]), best, counts)
         out = (t, components.stack(y), components.stack(k1)) if keep_history else None
         return carry, out

@@ -187,7 +187,7 @@ def _simulate_chunk(model, tip_off, seed, indices, horizon_s, integrator):
     # Initial states lane by lane (lax.map, a loop), not vmapped: initial_state multiplies 3×3
     # matrices, which under vmap become one GEMM over all lanes whose rounding depends on the
     # lane count and position (measured: 1 ulp), so results would depend on the chunk size. The
-    # integration itself is elementwise (rotations.matvec) and gives the same bits in every lane.
+    # integration itself is elementwise (aerostab.components) and gives the same bits in every lane.
     y0, rates, alpha0, plane_angle = jax.lax.map(draw, indices)
 
     def one(y0):
