@@ -8,12 +8,11 @@
 # (not Rayleigh: Rayleigh needs two transverse components, which makes the motion spatial), and
 #   F(A) = erf(sqrt(W(A))/sigma),  W(A) = -int_{alpha0}^{A} m0 (|cos a| + k_s sin a) sin a da
 # with the exact moment, not the sinusoidal fit of (11) (derivation: aerostab/study/kinds/alpha_max_cdf.py).
-# The sup distance should be within the Monte Carlo noise (DKW 95 % half-width 0.030 at n = 2000),
-# and the tumbling fraction should equal 1 - F(180 deg).
+# The sup distance should be within the Monte Carlo noise (DKW 95 % half-width 0.0136 at n = 10000;
+# measured 0.015 with seed 1, 0.010 with seeds 2 and 3), and the tumbling fraction should equal
+# 1 - F(180 deg) (measured 20.8 % against 20.8 %).
 #
-# Run:  aerostab run studies/planar_law_validation.yaml     (10000 realisations, as in the file)
-# The committed numbers were made with 2000 realisations (about 20 s on a CPU):
-#       aerostab run studies/planar_law_validation.yaml --set montecarlo.realisations=2000
+# Run:  aerostab run studies/planar_law_validation.yaml     (10000 realisations, about 20 s on a CPU)
 name: planar-law-validation
 kind: alpha_max_cdf
 description: >

@@ -39,7 +39,7 @@ simulation:
   output_step_s: 1.0
   locate_face_crossings: true
 montecarlo:
-  realisations: 2000
+  realisations: 10000
   seed: 1
   chunk_size: null
 analytic:
