@@ -54,12 +54,17 @@ class Integrator(eqx.Module):
             that resolve the motion; a run that needs more reports ``unlocated_crossings``.
         unroll_stages: write the RK4 stages out instead of scanning over them: about 15 % more
             throughput for about twice the compile time (worth it for long runs).
+        until_horizon: step in a ``while_loop`` until every lane reaches the horizon, with no
+            step budget: no crossing is ever left unlocated, and a batch runs as many steps as
+            its busiest lane needs. Not reverse-differentiable and no history; the Monte Carlo
+            ensemble uses it. The fixed-length scan (default) is what gradients need.
     """
 
     step_s: float = eqx.field(static=True, default=0.5)
     locate_face_crossings: bool = eqx.field(static=True, default=True)
     extra_steps: int | None = eqx.field(static=True, default=None)
     unroll_stages: bool = eqx.field(static=True, default=False)
+    until_horizon: bool = eqx.field(static=True, default=False)
 
     def n_steps(self, horizon_s: float) -> int:
         base = math.ceil(horizon_s / self.step_s - 1e-9)
@@ -179,6 +184,9 @@ def simulate(
     t_end = t0_s + float(horizon_s)
     locate = integrator.locate_face_crossings and model.has_face_kinks
     tau_floor = 1e-9 * h
+    budgeted = not integrator.until_horizon
+    if keep_history and not budgeted:
+        raise ValueError("keep_history needs the fixed-length scan (Integrator.until_horizon=False)")
 
     def step(carry, k):
         t, y, prev, best, counts = carry
@@ -198,8 +206,11 @@ def simulate(
                 tau = jnp.where(approaching, -e_i / jnp.where(approaching, e_dot_i, 1.0), jnp.inf)
                 tau_first = jnp.minimum(tau_first, jnp.where(tau > tau_floor, tau, jnp.inf))
             # never fall behind: the remaining iterations at full steps must reach the horizon
-            iterations_left = n_steps - k - 1
-            must_cover = jnp.maximum(remaining_time - iterations_left * h, 0.0)
+            if budgeted:
+                iterations_left = n_steps - k - 1
+                must_cover = jnp.maximum(remaining_time - iterations_left * h, 0.0)
+            else:
+                must_cover = 0.0
             wanted = jnp.minimum(tau_first, h)
             dt = jnp.clip(wanted, must_cover, jnp.minimum(h, remaining_time))
             shortened = (tau_first < h) & (tau_first <= remaining_time)
@@ -222,13 +233,27 @@ def simulate(
     e0, e_dot0 = flow_direction_and_rate_components_B(model, y0)
     t0 = jnp.asarray(t0_s, dtype=float)
     init = (t0, y0, (t0, e0[0], e_dot0[0]), (e0[0], t0), (jnp.array(0), jnp.array(0)))
-    (t, y, prev, best, counts), history = jax.lax.scan(step, init, jnp.arange(n_steps))
+    if budgeted:
+        (t, y, prev, best, counts), history = jax.lax.scan(step, init, jnp.arange(n_steps))
+    else:
+        # a guard against a stalled lane (it would show as final_time_s < horizon and failed)
+        max_iterations = 16 * n_steps
+
+        def unfinished(state):
+            k, carry = state
+            return (t_end - carry[0] > tau_floor) & (k < max_iterations)
+
+        def advance(state):
+            k, carry = state
+            return k + 1, step(carry, k)[0]
+
+        _, (t, y, prev, best, counts) = jax.lax.while_loop(unfinished, advance, (jnp.array(0), init))
     e1, e_dot1 = flow_direction_and_rate_components_B(model, y)
     y = components.stack(y)
     c_min, t_min = _hermite_minimum(prev[0], prev[1], prev[2], t, e1[0], e_dot1[0])
     better = c_min < best[0]
     best = (jnp.where(better, c_min, best[0]), jnp.where(better, t_min, best[1]))
-    failed = ~jnp.all(jnp.isfinite(y))
+    failed = ~jnp.all(jnp.isfinite(y)) | (t_end - t > 1e-6 * h)  # non-finite, or stalled short of T
     result = dict(
         final_state=y,
         final_time_s=t,

@@ -272,7 +272,9 @@ def markdown(report):
         for missing in level["not_reached"]:
             lines.append(f"| ≤ {level['target_deg']:g}° | {missing} | no setting of the sweep reaches it | | | | | |")
     lines += ["", "Engine throughput by realisation count (run_ensemble, compile excluded):", ""]
-    lines += ["| step [s] | RK4 stages | realisations | chunk | realisation-orbits/s | compile [s] | FLOP rate (XLA count) |"]
+    lines += [
+        "| step [s] | RK4 stages | realisations | chunk | realisation-orbits/s | compile [s] | FLOP rate (XLA count) |"
+    ]
     lines += ["|---|---|---|---|---|---|---|"]
     for run in report["engine_runs"]:
         for r in run["runs"]:

@@ -190,8 +190,12 @@ def _simulate_chunk(model, tip_off, seed, indices, horizon_s, integrator):
     # integration itself is elementwise (aerostab.components) and gives the same bits in every lane.
     y0, rates, alpha0, plane_angle = jax.lax.map(draw, indices)
 
+    # no gradients flow through an ensemble: step until the horizon without a fixed step budget,
+    # so that no lane ever runs out of steps for its face crossings (Integrator.until_horizon)
+    stepping = dataclasses.replace(integrator, until_horizon=True)
+
     def one(y0):
-        result = simulate(model, y0, horizon_s, integrator)
+        result = simulate(model, y0, horizon_s, stepping)
         return dict(
             alpha_max_rad=result.alpha_max_rad,
             alpha_max_time_s=result.alpha_max_time_s,

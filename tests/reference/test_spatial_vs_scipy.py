@@ -115,3 +115,22 @@ def test_spatial_fourth_order():
         errors.append(np.max(np.abs(engine_alpha(model, states) - reference.alpha(solution(GRID_S)))))
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all((orders > 3.5) & (orders < 4.5)), orders
+
+
+def test_stepping_until_the_horizon_needs_no_step_budget():
+    """``Integrator(until_horizon=True)`` (the Monte Carlo's stepping) against the same DOP853 reference.
+
+    With a budget of only 5 extra scan iterations the fixed-length scan cannot land on the ~70
+    crossings (it reports them as unlocated, and its α_max error grows by orders of magnitude);
+    the while-loop stepping lands on all of them and is as accurate as the fully budgeted scan.
+    """
+    model, reference, solution, result, _ = solved(False)
+    short = simulate(model, result.history_state[0], HORIZON_S, A.Integrator(step_s=STEP_S, extra_steps=5))
+    until = simulate(model, result.history_state[0], HORIZON_S, A.Integrator(step_s=STEP_S, until_horizon=True))
+    assert int(short.unlocated_crossings) > 20
+    assert int(until.unlocated_crossings) == 0 and int(until.crossings) == int(result.crossings)
+    assert not bool(until.failed) and float(until.final_time_s) == pytest.approx(HORIZON_S, abs=1e-9)
+    np.testing.assert_allclose(np.asarray(until.final_state), np.asarray(result.final_state), rtol=0, atol=1e-13)
+    assert abs(float(until.alpha_max_rad) - float(result.alpha_max_rad)) < 1e-13
+    with pytest.raises(ValueError, match="keep_history"):
+        A.simulate(model, result.history_state[0], 10.0, A.Integrator(until_horizon=True), keep_history=True)
