@@ -52,8 +52,6 @@ class Integrator(eqx.Module):
         extra_steps: extra scan iterations for the crossings; ``None`` → ``ceil(0.1 T/h) + 64``.
             Crossings per step ≈ (rotation rate × h)/π per face pair, a few percent at the steps
             that resolve the motion; a run that needs more reports ``unlocated_crossings``.
-        unroll_stages: write the RK4 stages out instead of scanning over them: about 15 % more
-            throughput for about twice the compile time (worth it for long runs).
         until_horizon: step in a ``while_loop`` until every lane reaches the horizon, with no
             step budget: no crossing is ever left unlocated, and a batch runs as many steps as
             its busiest lane needs. Not reverse-differentiable and no history; the Monte Carlo
@@ -63,7 +61,6 @@ class Integrator(eqx.Module):
     step_s: float = eqx.field(static=True, default=0.5)
     locate_face_crossings: bool = eqx.field(static=True, default=True)
     extra_steps: int | None = eqx.field(static=True, default=None)
-    unroll_stages: bool = eqx.field(static=True, default=False)
     until_horizon: bool = eqx.field(static=True, default=False)
 
     def n_steps(self, horizon_s: float) -> int:
@@ -138,12 +135,12 @@ _RK4_A = (0.0, 0.5, 0.5, 1.0)
 _RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 
 
-def _rk4_step(model, t, y, dt, face_signs, unroll_stages):
+def _rk4_step(model, t, y, dt, face_signs):
     """One RK4 step on the state's components (tuple of 9); returns the new state and k1.
 
-    By default stages 2–4 run as a scan over the tableau, so the right-hand side is compiled
-    twice instead of four times (half the compile time); ``unroll_stages`` writes them out,
-    which XLA fuses better (faster per step, slower to compile; see ``docs/integrator.md``).
+    Stages 2–4 run as a scan over the tableau, so the right-hand side is compiled twice instead
+    of four times (half the compile time; written out, the stages were not measurably faster —
+    ``benchmarks/results/montecarlo.md`` of 2026-12-13).
     """
     k1 = rhs_components(model, t, y, face_signs)  # shares its terms with dê/dt at the step start
 
@@ -154,11 +151,7 @@ def _rk4_step(model, t, y, dt, face_signs, unroll_stages):
         return (k, components.axpy(b, k, increment)), None
 
     carry = (k1, components.scale(_RK4_B[0], k1))
-    if unroll_stages:
-        for coefficients in zip(_RK4_A[1:], _RK4_B[1:], strict=True):
-            carry, _ = stage(carry, coefficients)
-    else:
-        carry, _ = jax.lax.scan(stage, carry, (jnp.asarray(_RK4_A[1:]), jnp.asarray(_RK4_B[1:])))
+    carry, _ = jax.lax.scan(stage, carry, (jnp.asarray(_RK4_A[1:]), jnp.asarray(_RK4_B[1:])))
     y_new = components.axpy(dt, carry[1], y)
     return (*components.normalise(y_new[0:4]), *y_new[4:]), k1
 
@@ -224,7 +217,7 @@ def simulate(
         else:
             dt = jnp.minimum(h, remaining_time)
             face_signs = None
-        y_new, k1 = _rk4_step(model, t, y, dt, face_signs, integrator.unroll_stages)
+        y_new, k1 = _rk4_step(model, t, y, dt, face_signs)
         carry = (t + dt, y_new, (t, e[0], e_dot[0]), best, counts)
         out = (t, components.stack(y), components.stack(k1)) if keep_history else None
         return carry, out

@@ -53,6 +53,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import baselines  # noqa: E402
 
 import aerostab  # noqa: E402
+import aerostab.dynamics  # noqa: E402
 from aerostab.montecarlo import ensemble  # noqa: E402
 from aerostab.montecarlo.dispersions import AngleDispersion, NormalRates, TipOff  # noqa: E402
 from aerostab.simulate import Integrator, simulate  # noqa: E402
@@ -110,13 +111,13 @@ def baseline_errors(name, settings, alpha_of, reference_deg):
 # speed
 
 
-def engine_speed(model, h, n_values, unroll_stages=False):
+def engine_speed(model, h, n_values):
     """Realisation-orbits/s of run_ensemble at step h for each n (chunk size as the engine chooses it).
 
     Each n first runs one chunk of its lane count, so compilation stays out of the timed run;
     the compile time is that first call minus a second one-chunk call.
     """
-    integrator = Integrator(h, unroll_stages=unroll_stages)
+    integrator = Integrator(h)
     devices = len(jax.local_devices())
     rows, compiled_lanes = [], set()
     for n in n_values:
@@ -145,24 +146,35 @@ def engine_speed(model, h, n_values, unroll_stages=False):
                 flop_per_s=engine_flops_per_lane_step(model, h) * integrator.n_steps(HORIZON_S) * n / seconds,
             )
         )
-        print(f"  engine h = {h} s unroll={unroll_stages} n = {n}: {rows[-1]['realisation_orbits_per_s']:.0f}/s")
-    return dict(step_s=h, unroll_stages=unroll_stages, compile_s=rows[0]["compile_s"], runs=rows)
+        print(f"  engine h = {h} s n = {n}: {rows[-1]['realisation_orbits_per_s']:.0f}/s")
+    return dict(step_s=h, compile_s=rows[0]["compile_s"], runs=rows)
+
+
+def _flops(fn, *args):
+    analysis = jax.jit(fn).lower(*args).compile().cost_analysis()
+    analysis = analysis[0] if isinstance(analysis, list) else analysis
+    return float(analysis["flops"])
 
 
 def engine_flops_per_lane_step(model, h, lanes=256):
     """Floating-point operations of one integrator step of one realisation, as XLA's cost analysis counts
-    them (every elementwise arithmetic operation, selects included). Counted on the unrolled-stage
-    program, whose loop body holds the whole step (the analysis counts a loop body once)."""
-    integrator = Integrator(h, unroll_stages=True)
+    them (every elementwise arithmetic operation, selects included). The analysis counts a loop body
+    once: the chunk's while loop holds one step, whose RK4 stage scan holds one right-hand side, so a
+    step is the chunk's count plus two more right-hand sides (stages 3 and 4), counted on their own."""
+    integrator = Integrator(h)
     dynamic, static = eqx.partition((model, tip_off()), eqx.is_array)
 
     def chunk(dynamic, seed, indices):
         m, t = eqx.combine(dynamic, static)
         return ensemble._simulate_chunk(m, t, seed, indices, HORIZON_S, integrator)
 
-    analysis = jax.jit(chunk).lower(dynamic, np.int64(1), jnp.arange(lanes)).compile().cost_analysis()
-    analysis = analysis[0] if isinstance(analysis, list) else analysis
-    return float(analysis["flops"]) / lanes
+    def right_hand_sides(dynamic, states):
+        m, _ = eqx.combine(dynamic, static)
+        return jax.vmap(lambda y: aerostab.dynamics.rhs(m, 0.0, y, jnp.ones(3)))(states)
+
+    step = _flops(chunk, dynamic, np.int64(1), jnp.arange(lanes))
+    rhs = _flops(right_hand_sides, dynamic, jnp.tile(jnp.asarray(baselines.initial_states(1)), (lanes, 1)))
+    return (step + 2.0 * rhs) / lanes
 
 
 def cpu_peak_flop_per_s():
@@ -272,15 +284,13 @@ def markdown(report):
         for missing in level["not_reached"]:
             lines.append(f"| ≤ {level['target_deg']:g}° | {missing} | no setting of the sweep reaches it | | | | | |")
     lines += ["", "Engine throughput by realisation count (run_ensemble, compile excluded):", ""]
-    lines += [
-        "| step [s] | RK4 stages | realisations | chunk | realisation-orbits/s | compile [s] | FLOP rate (XLA count) |"
-    ]
-    lines += ["|---|---|---|---|---|---|---|"]
+    lines += ["| step [s] | realisations | chunk | realisation-orbits/s | compile [s] | FLOP rate (XLA count) |"]
+    lines += ["|---|---|---|---|---|---|"]
     for run in report["engine_runs"]:
         for r in run["runs"]:
             share = r["flop_per_s"] / meta["peak_flop_per_s"] if meta["peak_flop_per_s"] else float("nan")
             lines.append(
-                f"| {run['step_s']} | {'unrolled' if run['unroll_stages'] else 'scan'} | {r['n']} | {r['chunk_size']} "
+                f"| {run['step_s']} | {r['n']} | {r['chunk_size']} "
                 f"| {r['realisation_orbits_per_s']:.0f} | {_seconds(r['compile_s'])} "
                 f"| {r['flop_per_s'] / 1e9:.1f} GFLOP/s = {100 * share:.1f} % of peak |"
             )
@@ -347,10 +357,8 @@ def main():
         level = dict(target_deg=target, engine=None, baselines=[], not_reached=[])
         chosen = pick(sweeps["engine"], target)
         if chosen is not None:
-            for unroll in (False, True):
-                run = engine_speed(model, chosen["setting"], n_values if not unroll else n_values[:2], unroll)
-                engine_runs.append(run)
-            default = next(r for r in engine_runs if r["step_s"] == chosen["setting"] and not r["unroll_stages"])
+            engine_runs.append(engine_speed(model, chosen["setting"], n_values))
+            default = engine_runs[-1]
             best = max(default["runs"], key=lambda r: r["n"])
             level["engine"] = dict(
                 method="aerostab (RK4 landing on crossings)",

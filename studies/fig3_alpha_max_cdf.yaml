@@ -10,7 +10,7 @@
 # ks_distance is the sup distance on alpha below the tumbling threshold (175 deg); the tumbling
 # fraction (alpha_max >= 175 deg) is compared with 1 - F(180 deg) separately.
 #
-# Run:  aerostab run studies/fig3_alpha_max_cdf.yaml        (10000 per case; 3.9 min on a 2-core CPU)
+# Run:  aerostab run studies/fig3_alpha_max_cdf.yaml        (10000 per case; about 1 min on a 2-core CPU)
 # A quick look:  aerostab run studies/fig3_alpha_max_cdf.yaml --set montecarlo.realisations=2000
 name: fig3-alpha-max-cdf
 kind: alpha_max_cdf
