@@ -109,10 +109,15 @@ class CircularOrbit(eqx.Module):
 
     def flow_direction_components_N(self, altitude_m, argument_of_latitude_rad):
         """``(ê_N, V_rel, r̂_N)``: unit flow direction and unit radius (components), relative speed [m/s]."""
-        r_hat, radius, v_hat, speed = self.position_velocity_components_N(altitude_m, argument_of_latitude_rad)
-        v_rel = self.relative_velocity_components_N(r_hat, radius, v_hat, speed)
+        return self.flow_direction_from_components_N(
+            *self.position_velocity_components_N(altitude_m, argument_of_latitude_rad)
+        )
+
+    def flow_direction_from_components_N(self, r_hat, radius_m, v_hat, speed_m_s):
+        """:meth:`flow_direction_components_N` from the output of :meth:`position_velocity_components_N`."""
         if not self.corotation:
-            return v_hat, speed, r_hat
+            return v_hat, speed_m_s, r_hat
+        v_rel = self.relative_velocity_components_N(r_hat, radius_m, v_hat, speed_m_s)
         speed_rel = jnp.sqrt(components.dot(v_rel, v_rel))
         return components.scale(1.0 / speed_rel, v_rel), speed_rel, r_hat
 
@@ -187,11 +192,11 @@ def sample_environment_components(
 ) -> EnvironmentSample:
     """:func:`sample_environment` with the rotation given by rows (the form the RHS computes it in)."""
     orbit = environment.orbit
-    flow_N, speed_rel, r_hat_N = orbit.flow_direction_components_N(altitude_m, argument_of_latitude_rad)
+    r_hat, radius, v_hat, speed = orbit.position_velocity_components_N(altitude_m, argument_of_latitude_rad)
+    flow_N, speed_rel, r_hat_N = orbit.flow_direction_from_components_N(r_hat, radius, v_hat, speed)
     density = environment.atmosphere.density(altitude_m)
     flow_B = components.matvec(dcm_BN_rows, flow_N)
     flow_direction_B = components.stack(flow_B)
-    r_hat, radius, v_hat, speed = orbit.position_velocity_components_N(altitude_m, argument_of_latitude_rad)
     return EnvironmentSample(
         dcm_BN=jnp.stack([components.stack(row) for row in dcm_BN_rows]),
         flow_direction_B=flow_direction_B,
