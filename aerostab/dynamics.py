@@ -67,14 +67,20 @@ def _environment_altitude_m(model: AttitudeModel, altitude_m):
     return altitude_m if orbit.decay else orbit.altitude_m
 
 
+def _dcm_BN_rows(q):
+    """Rows of ``dcm_BN`` from a quaternion given by components, renormalised first.
+
+    RK stages see |q| != 1; an unnormalised q would give a DCM that is no rotation, and torques
+    that depend on |q| (spurious sign changes of ê_i inside steps).
+    """
+    return components.transpose(components.dcm_NB_rows(components.normalise(q)))
+
+
 def environment_at_components(model: AttitudeModel, y, face_signs=None):
     """``(state, env)`` for a state given as a tuple of its 9 components (see :mod:`aerostab.components`)."""
     q, omega, altitude, u = y[0:4], y[4:7], y[7], y[8]
-    # RK stages see |q| != 1; an unnormalised q would give a DCM that is no rotation, and
-    # torques that depend on |q| (spurious sign changes of ê_i inside steps)
-    dcm_BN_rows = components.transpose(components.dcm_NB_rows(components.normalise(q)))
     env = sample_environment_components(
-        model.environment, dcm_BN_rows, _environment_altitude_m(model, altitude), u, face_signs
+        model.environment, _dcm_BN_rows(q), _environment_altitude_m(model, altitude), u, face_signs
     )
     return AttitudeState(components.stack(q), components.stack(omega), altitude, u), env
 
@@ -129,7 +135,7 @@ def flow_direction_and_rate_components_B(model: AttitudeModel, y):
     orbit = model.environment.orbit
     altitude = _environment_altitude_m(model, y[7])
     u = y[8]
-    dcm_BN_rows = components.transpose(components.dcm_NB_rows(components.normalise(y[0:4])))
+    dcm_BN_rows = _dcm_BN_rows(y[0:4])
     flow_N, dflow_du = jax.jvp(
         lambda angle: orbit.flow_direction_components_N(altitude, angle)[0], (u,), (jnp.ones_like(u),)
     )

@@ -8,6 +8,8 @@ vectors from body to inertial components, ``v_N = q ⊗ v_B ⊗ q*``. Hence
 
 import jax.numpy as jnp
 
+from aerostab import components
+
 
 def quaternion_multiply(p, q):
     """Hamilton product ``p ⊗ q`` of scalar-first quaternions (shape (..., 4))."""
@@ -29,29 +31,13 @@ def quaternion_conjugate(q):
 
 
 def quaternion_derivative(q_BN, omega_B):
-    """Kinematics ``dq/dt = ½ q ⊗ (0, ω_B)`` [1/s] for body rates ω_B [rad/s]."""
-    w, x, y, z = q_BN[0], q_BN[1], q_BN[2], q_BN[3]
-    p, r, s = omega_B[0], omega_B[1], omega_B[2]
-    return 0.5 * jnp.stack(
-        [
-            -x * p - y * r - z * s,
-            w * p + y * s - z * r,
-            w * r - x * s + z * p,
-            w * s + x * r - y * p,
-        ]
-    )
+    """Kinematics ``dq/dt = ½ q ⊗ (0, ω_B)`` [1/s] for body rates ω_B [rad/s] (arrays (4,), (3,))."""
+    return components.stack(components.quaternion_derivative(components.split(q_BN), components.split(omega_B)))
 
 
 def dcm_from_quaternion(q):
-    """Direction cosine matrix ``dcm_NB`` (columns: body axes in inertial components)."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    return jnp.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    """Direction cosine matrix ``dcm_NB`` (columns: body axes in inertial components) of a unit q."""
+    return jnp.stack([components.stack(row) for row in components.dcm_NB_rows(components.split(q))])
 
 
 def quaternion_from_dcm(dcm_NB):
@@ -96,28 +82,3 @@ def safe_norm(v, axis=-1, eps=1e-300):
 def safe_arccos(x):
     """``arccos`` clipped to [-1, 1] so that round-off near 0 and π gives no NaN."""
     return jnp.arccos(jnp.clip(x, -1.0, 1.0))
-
-
-def solve_3x3(matrix, rhs_vector):
-    """Solve ``matrix @ x = rhs_vector`` for a 3×3 matrix by the adjugate (Cramer's rule).
-
-    Branch-free elementwise arithmetic: under ``vmap`` it is much cheaper than a batched
-    LAPACK call, and it differentiates like any expression. Meant for well-conditioned
-    matrices such as inertia tensors.
-    """
-    m = matrix
-    cof0 = jnp.cross(m[1], m[2])
-    cof1 = jnp.cross(m[2], m[0])
-    cof2 = jnp.cross(m[0], m[1])
-    det = jnp.dot(m[0], cof0)
-    # inverse = [cof0 cof1 cof2] / det  (columns); x = inverse @ b
-    return (cof0 * rhs_vector[0] + cof1 * rhs_vector[1] + cof2 * rhs_vector[2]) / det
-
-
-def matvec(matrix, vector):
-    """``matrix @ vector`` for small matrices as elementwise products and a sum.
-
-    Under ``vmap`` a 3×3 product becomes a batched ``dot_general``, which the CPU backend
-    runs far slower than this fused elementwise form.
-    """
-    return jnp.sum(matrix * vector[..., None, :], axis=-1)

@@ -177,6 +177,24 @@ def test_decay_rate_is_ballistic():
     assert 0.4 < -expected * 86400 / 1e3 < 2.6
 
 
+def test_environment_altitude_is_the_orbits_without_decay_and_the_states_with_it():
+    """Without decay H ≡ H0: y[7] is carried, the environment is the orbit's (the density of a
+    state 20 km lower is not used); with decay the state's altitude sets the density (×ρ ratio)."""
+    for decay in (False, True):
+        model = make_model(False, decay=decay)
+        local = np.random.default_rng(42)  # not the module's generator: the other tests keep their states
+        q = local.normal(size=4)
+        y = np.concatenate([q / np.linalg.norm(q), local.normal(size=3) * 0.02, [330e3], [local.uniform(0, 6.28)]])
+        lower = y.copy()
+        lower[7] -= 20e3
+        f, f_lower = (np.asarray(rhs_jit(model, 0.0, jnp.asarray(v))) for v in (y, lower))
+        if not decay:
+            np.testing.assert_array_equal(f, f_lower)
+        else:
+            ratio = float(model.environment.atmosphere.density(310e3) / model.environment.atmosphere.density(330e3))
+            assert f_lower[7] / f[7] == pytest.approx(ratio * np.sqrt((RE + 310e3) / (RE + 330e3)), rel=1e-9)
+
+
 def test_rhs_torques_see_the_rotation_of_a_non_unit_quaternion():
     """The attitude that a quaternion q represents is that of q/|q|: the torques (hence dω/dt) must not
     depend on |q|. RK4's stage states have |q| = 1 + O((ωh)²); with the raw quaternion the flow
