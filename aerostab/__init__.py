@@ -5,6 +5,7 @@ call :func:`aerostab.enable_x64` (the CLI and the tests do) before building mode
 """
 
 from aerostab.control import BdotController, Cyclogram, Magnetometer, damping_time_s, spun_up
+from aerostab.detumbling import DetumblingResult, DetumblingSteps, simulate_detumbling
 from aerostab.dynamics import (
     AttitudeModel,
     AttitudeState,
@@ -24,16 +25,7 @@ from aerostab.environment import (
     magnetic_field_from_name,
 )
 from aerostab.precision import enable_x64, require_x64
-from aerostab.simulate import (
-    DetumblingResult,
-    DetumblingSteps,
-    Integrator,
-    SimulationResult,
-    interpolate_history,
-    simulate,
-    simulate_detumbling,
-    simulate_planar,
-)
+from aerostab.simulate import Integrator, SimulationResult, interpolate_history, simulate, simulate_planar
 from aerostab.spacecraft import PRESETS, Spacecraft, SpacecraftError, spacecraft_from_preset, validate_spacecraft
 from aerostab.study import StudyError, run_study
 from aerostab.torques import (

@@ -5,7 +5,7 @@ IGRF-14 to degree 13 at epoch 2025.5 (``--field dipole`` for the tilted dipole),
 gravity-gradient torques, B-dot (gain 2·10⁴ A·m²·s/T, 0.1 A·m² per axis, hard clip), cyclogram
 Δm = 0.1 s, Δc = 0.05 s, Δctr = 0.3 s, Δd = 0.25 s (short intervals for 90 °/s, SPEC §7), the
 paper's magnetometer with noise (``sensor_noise`` stream), default RK4 steps
-(:class:`aerostab.simulate.DetumblingSteps`). Each realisation starts at 90 °/s about a uniformly
+(:class:`aerostab.detumbling.DetumblingSteps`). Each realisation starts at 90 °/s about a uniformly
 random body direction (``tip_off`` stream), body x along the flow. One record every
 ``--record-every-s`` seconds.
 
@@ -36,9 +36,9 @@ import numpy as np  # noqa: E402
 
 import aerostab as A  # noqa: E402
 from aerostab.control import BdotController, Cyclogram, Magnetometer, damping_time_s, spun_up  # noqa: E402
+from aerostab.detumbling import DetumblingSteps, simulate_detumbling  # noqa: E402
 from aerostab.environment import CircularOrbit, Environment, magnetic_field_from_name  # noqa: E402
 from aerostab.montecarlo.dispersions import realisation_keys  # noqa: E402
-from aerostab.simulate import DetumblingSteps, simulate_detumbling  # noqa: E402
 
 ORBIT_PERIOD_S = 5400.0  # "three orbits" = 16200 s (the horizon)
 THRESHOLD_DEG_S = 1.0

@@ -1,6 +1,6 @@
 """Magnetic attitude control building blocks (SPEC §7): magnetometer, B-dot law, cyclogram, metrics.
 
-The closed loop itself is :func:`aerostab.simulate.simulate_detumbling`.
+The closed loop itself is :func:`aerostab.detumbling.simulate_detumbling`.
 """
 
 from aerostab.control.bdot import (

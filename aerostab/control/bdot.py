@@ -210,7 +210,7 @@ class Cyclogram(eqx.Module):
             construction, else ``None`` (static). Like ``n_samples``, it lets a simulation fix
             its structure (number of cycles, RK4 steps per phase) while the leaves are traced,
             e.g. when the cyclogram is an argument of a jitted function
-            (:func:`aerostab.simulate.simulate_detumbling`). Leaves replaced afterwards (e.g. by
+            (:func:`aerostab.detumbling.simulate_detumbling`). Leaves replaced afterwards (e.g. by
             ``eqx.tree_at``) do not update it.
     """
 

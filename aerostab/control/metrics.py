@@ -1,5 +1,5 @@
 """Detumbling metrics on recorded rates (numpy post-processing of
-:class:`aerostab.simulate.DetumblingResult`; SPEC §7, §9 item 8).
+:class:`aerostab.detumbling.DetumblingResult`; SPEC §7, §9 item 8).
 
 Both functions take arrays whose last axis is the record axis, with any leading axes
 (realisations, cases): ``time_s`` ``(..., n)`` or ``(n,)`` and ``rate_deg_s`` ``(..., n)``.

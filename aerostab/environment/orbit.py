@@ -240,7 +240,7 @@ class FieldTaylorExpansion(AbstractMagneticField):
 
     ``B_N(t) = b0 + b1 τ + ½ b2 τ²``, ``τ = t − t0`` [T], whatever the position: the expansion of
     ``B_N(t, r_N(t))`` along the orbit about ``t0`` (:func:`field_taylor_expansion`). The
-    integrator of :func:`aerostab.simulate.simulate_detumbling` uses it to evaluate an expensive
+    integrator of :func:`aerostab.detumbling.simulate_detumbling` uses it to evaluate an expensive
     model (IGRF) once per control cycle instead of at every Runge–Kutta stage: ``B_N`` changes
     on the orbital time scale (about ``2ω_orb`` for a dipole), so over a cycle of length ``T`` the
     truncation error is about ``(2ω_orb T)³/6`` of |B| — 2e-9 for T = 1 s, 1e-6 (30 pT) for the

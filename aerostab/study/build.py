@@ -172,7 +172,7 @@ def build_cyclogram(control, magnetometer):
 def build_record_cyclogram(record_interval_s, sample_interval_s):
     """The cyclogram of a run without coils (``control.mode: none``): only its period matters.
 
-    :func:`aerostab.simulate.simulate_detumbling` records once per cycle and steps each phase on
+    :func:`aerostab.detumbling.simulate_detumbling` records once per cycle and steps each phase on
     its own grid; without a controller nothing is measured or held, so the cycle is made of a
     minimal measurement (3 samples), compute (one sample interval) and delay (0.25 s) and a long
     "control" phase stepped at ``simulation.max_step_s``: period ``record_interval_s``.

@@ -19,7 +19,7 @@ As torques of the equations of motion (:class:`aerostab.torques.base.AbstractTor
 dipoles read the field from the environment sample (``env.field_B``, ``env.field_rate_B``,
 :mod:`aerostab.environment.orbit`): :class:`ResidualDipoleTorque`, :class:`CoilTorque` (the
 magnetorquers' dipole, held constant by the B-dot loop of
-:func:`aerostab.simulate.simulate_detumbling`) and
+:func:`aerostab.detumbling.simulate_detumbling`) and
 :class:`aerostab.torques.hysteresis.HysteresisTorque`. They are :class:`AbstractMagneticTorque` instances,
 which an :class:`aerostab.dynamics.AttitudeModel` accepts only with a magnetic field.
 """
@@ -105,7 +105,7 @@ class ResidualDipoleTorque(AbstractMagneticTorque):
 class CoilTorque(AbstractMagneticTorque):
     """Torque ``m_c × B`` [N·m] of the magnetorquer coils carrying the dipole ``m_c`` (SPEC §4, §7).
 
-    The B-dot loop (:func:`aerostab.simulate.simulate_detumbling`) builds one per control interval
+    The B-dot loop (:func:`aerostab.detumbling.simulate_detumbling`) builds one per control interval
     with the dipole it holds; zero between control intervals.
 
     Attributes:

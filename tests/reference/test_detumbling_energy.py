@@ -24,8 +24,8 @@ from scipy.spatial.transform import Rotation
 
 import aerostab as A
 from aerostab.control import BdotController, Cyclogram, Magnetometer
+from aerostab.detumbling import simulate_detumbling
 from aerostab.environment import CircularOrbit, Environment, TiltedDipole
-from aerostab.simulate import simulate_detumbling
 from aerostab.torques import HysteresisRod, HysteresisRods, HysteresisTorque
 
 SPACECRAFT = A.spacecraft_from_preset("samsat-qb50")

@@ -16,11 +16,11 @@ from scipy.spatial.transform import Rotation
 
 import aerostab as A
 from aerostab.control import BdotController, Cyclogram, damping_time_s, spun_up
+from aerostab.detumbling import DetumblingSteps, simulate_detumbling
 from aerostab.dynamics import environment_at
 from aerostab.environment import IGRF, CircularOrbit, Environment, TiltedDipole
 from aerostab.environment.orbit import field_taylor_expansion
 from aerostab.montecarlo.dispersions import realisation_key
-from aerostab.simulate import DetumblingSteps, simulate_detumbling
 
 SPACECRAFT = A.spacecraft_from_preset("samsat-qb50")
 ORBIT = CircularOrbit(400e3, math.radians(51.6), 0.3)

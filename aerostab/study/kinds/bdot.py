@@ -4,7 +4,7 @@ Per case (:mod:`aerostab.study.kinds.magnetic` for the sections and the runs):
 
 1. the attitude model of the case with its geomagnetic field (``environment.magnetic_field``),
    the B-dot controller and cyclogram of ``control.bdot``, the magnetometer of ``magnetometer``;
-2. :func:`aerostab.simulate.simulate_detumbling` from the initial rates of ``initial.rates``
+2. :func:`aerostab.detumbling.simulate_detumbling` from the initial rates of ``initial.rates``
    (``law: tumbling`` gives |ω0| about a fixed or random body axis), ``montecarlo.realisations``
    realisations with their own tip-off and sensor-noise keys, over ``simulation.horizon_s``;
 3. per realisation the damping time (|ω| stays below ``detumbling.rate_threshold_deg_s`` until the

@@ -5,13 +5,13 @@ Sections (besides the common ``spacecraft``, ``orbit``, ``environment``, ``initi
 - ``control``: ``mode`` (``bdot`` or ``none``) and ``bdot: {gain, dt_measure_s, dt_compute_s,
   dt_control_s, dt_delay_s, max_current_A, coil_area_m2, saturation}`` — the B-dot law (24), (25)
   and its cyclogram (SPEC §7, §10). With ``mode: none`` no coils act; the cyclogram's period
-  then only sets the interval of the records (:func:`aerostab.simulate.simulate_detumbling`).
+  then only sets the interval of the records (:func:`aerostab.detumbling.simulate_detumbling`).
 - ``magnetometer``: range, resolution, noise, bias, sample interval, the coils' field at the
   sensor and its decay (:class:`aerostab.control.Magnetometer`; defaults from the paper).
 - ``rods``: the hysteresis rods that ``environment.torques: [..., hysteresis_rods]`` adds
   (:func:`aerostab.study.build.build_rods`).
 - ``simulation``: ``horizon_s`` and ``output_step_s`` (the integration steps are those of
-  :class:`aerostab.simulate.DetumblingSteps`, chosen by the engine's step-size study).
+  :class:`aerostab.detumbling.DetumblingSteps`, chosen by the engine's step-size study).
 - ``montecarlo``: realisations per case (default 1), seed, chunk size.
 - ``detumbling``: the rate threshold of the damping time (and, for ``hysteresis``, the window
   of the settling angle and residual rate).
@@ -59,9 +59,9 @@ from aerostab.control.magnetometer import (
     DEFAULT_RESOLUTION_T,
     DEFAULT_SAMPLE_INTERVAL_S,
 )
+from aerostab.detumbling import DEFAULT_DETUMBLING_MAX_STEP_S, DetumblingSteps, simulate_detumbling
 from aerostab.dynamics import initial_state
 from aerostab.montecarlo.dispersions import realisation_keys, sample_batch
-from aerostab.simulate import DEFAULT_DETUMBLING_MAX_STEP_S, DetumblingSteps, simulate_detumbling
 from aerostab.study.build import (
     build_controller,
     build_cyclogram,
@@ -249,7 +249,7 @@ class RodsSection(Section):
 
 
 class DetumblingSimulationSection(Section):
-    """Integration of the closed loop (aerostab.simulate.simulate_detumbling): horizon, steps, output spacing."""
+    """Integration of the closed loop (aerostab.detumbling.simulate_detumbling): horizon, steps, output spacing."""
 
     horizon_s: float = option(5400.0, gt=0, le=2.592e6, description="Simulated time (5400 s: about one orbit).")
     max_step_s: float = option(
