@@ -10,6 +10,8 @@ with ``frame="inertial"``, to inertial space — see :func:`aerostab.dynamics.in
   This is the same law as independent ``N(0, σ²)`` transverse components; drawing ``r`` and ``ψ``
   keeps the magnitude that law (11) is written in explicit;
 - :class:`UniformRates` — the same with ``r ~ U[0, ω_max]`` (law (12));
+- :class:`MagnitudeRates` — a given magnitude ``|ω0|`` about a fixed body direction, or about a
+  direction uniform on the unit sphere (the ``tumbling`` law of the magnetic study kinds);
 - :class:`FixedRates` — no randomness.
 
 The initial attitude is set by :class:`AngleDispersion`: the tilt ``α0`` of body x from the
@@ -182,6 +184,32 @@ class FixedRates(AbstractRateDispersion):
     def sample(self, key):
         del key
         return self.rates_rad_s
+
+
+class MagnitudeRates(AbstractRateDispersion):
+    """Rates of given magnitude along a fixed body direction, or along a uniformly random one.
+
+    The ``tumbling`` law of ``initial.rates``: ``ω0 = |ω0|·u`` with ``u = axis/|axis|``, or
+    ``u = g/|g|``, ``g ~ N(0, I₃)`` (isotropic: uniform on the unit sphere) when ``random``.
+
+    Attributes:
+        magnitude_rad_s: |ω0| [rad/s].
+        axis_B: the fixed direction (3,) (normalised here; ignored when ``random``).
+        random: draw the direction per realisation (static).
+        frame: ``"orbital"`` or ``"inertial"`` (static).
+    """
+
+    magnitude_rad_s: jnp.ndarray
+    axis_B: jnp.ndarray
+    random: bool = eqx.field(static=True, default=False)
+    frame: str = eqx.field(static=True, default="orbital")
+
+    def sample(self, key):
+        if self.random:
+            direction = jax.random.normal(key, (3,))
+        else:
+            direction = jnp.asarray(self.axis_B, dtype=float)
+        return self.magnitude_rad_s * direction / jnp.linalg.norm(direction)
 
 
 def _transverse(roll, magnitude, direction):

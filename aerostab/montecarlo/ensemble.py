@@ -47,7 +47,9 @@ complete), next to ``manifest.json`` (seed, ``n_realisations``, chunk size, sche
 ``fingerprint`` of the study and a hash of the model, dispersion, horizon and integrator).
 ``resume=True`` loads the finished chunks and computes only the missing ones; a manifest that
 does not match the run raises :class:`CheckpointMismatchError` instead of mixing results.
-``resume=False`` starts over (old chunk files of the folder are removed).
+``resume=False`` starts over (old chunk files of the folder are removed). The folder helpers
+(:func:`prepare_checkpoints`, :func:`save_chunk`, :func:`load_chunk`, :func:`finished_chunks`)
+serve the other chunked runners too (the magnetic study kinds).
 
 Failures. A realisation whose state becomes non-finite (e.g. a decaying orbit that leaves the
 atmosphere's altitude range, or a non-finite tip-off) has ``failed = True`` and NaN α_max; it
@@ -413,34 +415,76 @@ def _atomic_write_bytes(path: Path, write) -> None:
             tmp.unlink()
 
 
-def _chunk_path(directory: Path, start: int, stop: int) -> Path:
-    return directory / f"chunk_{start}_{stop}.npz"
+# The helpers below are shared with the other chunked runners (the magnetic study kinds): a
+# folder of ``chunk_<start>_<stop>.npz`` files (positions in the runner's own order) beside a
+# ``manifest.json`` that identifies the run.
 
 
-def _save_chunk(directory: Path, start: int, stop: int, indices: np.ndarray, arrays: dict[str, np.ndarray]) -> None:
-    _atomic_write_bytes(_chunk_path(directory, start, stop), lambda handle: np.savez(handle, indices=indices, **arrays))
+def chunk_path(directory: Path, start: int, stop: int) -> Path:
+    """``directory/chunk_<start>_<stop>.npz``: the checkpoint of positions ``start … stop − 1``."""
+    return Path(directory) / f"chunk_{start}_{stop}.npz"
 
 
-def _load_chunk(path: Path, indices: np.ndarray) -> dict[str, np.ndarray]:
-    count = len(indices)
+def save_chunk(directory: Path, start: int, stop: int, indices: np.ndarray, arrays: dict[str, np.ndarray]) -> None:
+    """Write a finished chunk: its ``indices`` and ``arrays`` (a temporary file, then ``os.replace``)."""
+    _atomic_write_bytes(chunk_path(directory, start, stop), lambda handle: np.savez(handle, indices=indices, **arrays))
+
+
+def load_chunk(path: Path, indices: np.ndarray, shapes: dict[str, tuple]) -> dict[str, np.ndarray]:
+    """The arrays ``shapes`` names from a chunk file, checked: the chunk must hold ``indices``.
+
+    ``shapes`` maps each array name to its expected shape (``None`` for a length not known in
+    advance). Raises :class:`CheckpointMismatchError` for an unreadable or foreign chunk.
+    """
     try:
         with np.load(path) as data:
-            arrays = {name: data[name] for name in FIELDS}
+            arrays = {name: data[name] for name in shapes}
             saved_indices = data["indices"]
     except (OSError, KeyError, ValueError) as error:
         raise CheckpointMismatchError(f"checkpoint {path} is unreadable or incomplete ({error}); remove it") from error
     if not np.array_equal(saved_indices, indices):
         raise CheckpointMismatchError(f"checkpoint {path} holds other realisations than this run's schedule")
-    for name, (shape, _) in FIELDS.items():
-        if arrays[name].shape != (count, *shape):
-            raise CheckpointMismatchError(
-                f"checkpoint {path}: {name} has shape {arrays[name].shape}, expected {(count, *shape)}"
-            )
+    for name, shape in shapes.items():
+        actual = arrays[name].shape
+        fits = len(actual) == len(shape) and all(w is None or g == w for g, w in zip(actual, shape, strict=True))
+        if not fits:
+            expected = tuple("any" if want is None else want for want in shape)
+            raise CheckpointMismatchError(f"checkpoint {path}: {name} has shape {actual}, expected {expected}")
     return arrays
 
 
-def _prepare_checkpoints(directory: Path, manifest: dict, resume: bool, chunk_size: int | None) -> dict:
-    """Check or (re)start the checkpoint folder; returns the manifest in force."""
+def _load_chunk(path: Path, indices: np.ndarray) -> dict[str, np.ndarray]:
+    count = len(indices)
+    return load_chunk(path, indices, {name: (count, *shape) for name, (shape, _) in FIELDS.items()})
+
+
+def manifest_differences(saved: dict, manifest: dict, prefix: str = "") -> list[str]:
+    """``key: checkpoint has …, this run …`` for each entry of ``manifest`` that ``saved`` does not match.
+
+    Entries that are mappings on both sides are compared key by key (both sides' keys), so a
+    manifest that stores the run's inputs as a mapping names the dotted key that differs.
+    """
+    differences = []
+    for key in manifest:
+        mine, theirs = manifest[key], saved.get(key)
+        if isinstance(mine, dict) and isinstance(theirs, dict):
+            keys = {**dict.fromkeys(mine), **dict.fromkeys(theirs)}  # this run's keys first, then the others
+            differences += manifest_differences(theirs, {k: mine.get(k) for k in keys}, f"{prefix}{key}.")
+        elif theirs != mine:
+            differences.append(f"{prefix}{key}: checkpoint has {theirs!r}, this run {mine!r}")
+    return differences
+
+
+def prepare_checkpoints(directory: Path, manifest: dict, resume: bool, chunk_size: int | None) -> dict:
+    """Check or (re)start a checkpoint folder; returns the manifest in force.
+
+    With ``resume`` and a ``manifest.json`` in ``directory``: the saved manifest must match
+    ``manifest`` (JSON-able; a ``chunk_size`` of the saved one is adopted when the caller did
+    not choose one, ``chunk_size=None``), else :class:`CheckpointMismatchError` lists what
+    differs (:func:`manifest_differences`). Otherwise the folder starts over: its chunk files
+    are removed and ``manifest`` is written.
+    """
+    directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / _MANIFEST
     if resume and path.exists():
@@ -453,11 +497,7 @@ def _prepare_checkpoints(directory: Path, manifest: dict, resume: bool, chunk_si
         if chunk_size is None and isinstance(saved_chunk, int) and saved_chunk > 0:
             # resume with the chunking the checkpoints were made with
             manifest = {**manifest, "chunk_size": saved_chunk}
-        differences = [
-            f"{key}: checkpoint has {saved.get(key)!r}, this run {manifest[key]!r}"
-            for key in manifest
-            if saved.get(key) != manifest[key]
-        ]
+        differences = manifest_differences(saved, manifest)
         if differences:
             raise CheckpointMismatchError(
                 f"checkpoints in {directory} belong to a different run ({'; '.join(differences)}); "
@@ -469,6 +509,18 @@ def _prepare_checkpoints(directory: Path, manifest: dict, resume: bool, chunk_si
             stale.unlink()
     _atomic_write_bytes(path, lambda handle: handle.write((json.dumps(manifest, indent=2) + "\n").encode()))
     return manifest
+
+
+def finished_chunks(directory: Path | None, bounds, resume: bool) -> tuple[list, list]:
+    """``(done, todo)``: the ``(start, stop)`` of ``bounds`` whose chunk file exists (only with
+    ``resume`` and a folder), and the others, in order."""
+    done, todo = [], []
+    for start, stop in bounds:
+        if resume and directory is not None and chunk_path(directory, start, stop).exists():
+            done.append((start, stop))
+        else:
+            todo.append((start, stop))
+    return done, todo
 
 
 # --------------------------------------------------------------------------------------------
@@ -541,7 +593,7 @@ def run_ensemble(
             "fingerprint": fingerprint,
             "model_fingerprint": model_fingerprint(model, tip_off, float(horizon_s), integrator),
         }
-        manifest = _prepare_checkpoints(directory, manifest, resume, chosen)
+        manifest = prepare_checkpoints(directory, manifest, resume, chosen)
         chunk = int(manifest["chunk_size"])
     else:
         chunk = chosen or choose_chunk_size(n, n_devices, memory_budget_bytes, max_chunk_size=max_chunk_size)
@@ -552,15 +604,11 @@ def run_ensemble(
     computed, loaded = [], []
     order = schedule(tip_off, seed, n, chunk)
     bounds = [(start, min(start + chunk, n)) for start in range(0, n, chunk)]
-    todo = []
-    for start, stop in bounds:
-        path = None if directory is None else _chunk_path(directory, start, stop)
-        if resume and path is not None and path.exists():
-            for name, values in _load_chunk(path, order[start:stop]).items():
-                out[name][order[start:stop]] = values
-            loaded.append((start, stop))
-        else:
-            todo.append((start, stop))
+    done, todo = finished_chunks(directory, bounds, resume)
+    for start, stop in done:
+        for name, values in _load_chunk(chunk_path(directory, start, stop), order[start:stop]).items():
+            out[name][order[start:stop]] = values
+        loaded.append((start, stop))
 
     show = sys.stderr.isatty() if progress is None else bool(progress)
     with tqdm(
@@ -572,7 +620,7 @@ def run_ensemble(
             indices = order[start:stop]
             part = _run_lanes(replicas, indices, lanes, mesh, horizon_s, integrator)
             if directory is not None:
-                _save_chunk(directory, start, stop, indices, part)
+                save_chunk(directory, start, stop, indices, part)
             for name, values in part.items():
                 out[name][indices] = values
             computed.append((start, stop))

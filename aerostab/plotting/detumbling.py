@@ -32,8 +32,34 @@ def _threshold(study: dict) -> float | None:
     return (study.get("detumbling") or {}).get("rate_threshold_deg_s")
 
 
-def _rows(table, label):
-    return table["label"] == label
+def read_detumbling(results_dir, cases_file: str = "detumbling_cases.csv") -> tuple[dict, list[dict]]:
+    """The cases table and, per row of it, that case's rows of ``detumbling.csv``.
+
+    ``detumbling.csv`` names the case of each row by ``case_index``, the case's index in the study,
+    which is the ``case_index`` column of the cases table (``cases_file``: ``detumbling_cases.csv``, or
+    the kind's own ``hysteresis_cases.csv``). Folders written before that index, with the label on
+    every row of ``detumbling.csv``, are read by label. Returns ``(cases, series)``: ``cases``
+    column → array as :func:`aerostab.results.read_table` gives it, ``series[i]`` column → array
+    for row ``i`` of ``cases`` (in file order; without the ``case_index`` and ``label`` columns).
+    """
+    results_dir = Path(results_dir)
+    cases = read_table(results_dir / cases_file, text_columns=("label",))
+    table = read_table(results_dir / "detumbling.csv", text_columns=("label",))
+    labels = [str(label) for label in np.atleast_1d(cases["label"])]
+    if "case_index" in table:
+        numbers = np.atleast_1d(cases["case_index"]).astype(int) if "case_index" in cases else np.arange(len(labels))
+        keys, row_keys = numbers.tolist(), table["case_index"].astype(int)
+    else:
+        keys, row_keys = labels, table["label"]
+    unknown = sorted(set(np.unique(row_keys).tolist()) - set(keys), key=str)
+    if unknown:
+        raise ValueError(f"{results_dir / 'detumbling.csv'}: rows of cases {unknown} not in {cases_file}")
+    columns = [name for name in table if name not in ("case_index", "label")]
+    series = []
+    for key in keys:
+        rows = row_keys == key
+        series.append({name: table[name][rows] for name in columns})
+    return cases, series
 
 
 def _draw_rate(axis, series, label, color, many_realisations: bool, text: str):
@@ -91,8 +117,7 @@ def plot_detumbling_rate(results_dir, file_name: str = "detumbling_rate.png") ->
     rate settles below the threshold, a cross the end of a spin-up.
     """
     results_dir = Path(results_dir)
-    series = read_table(results_dir / "detumbling.csv")
-    cases = read_table(results_dir / "detumbling_cases.csv")
+    cases, series = read_detumbling(results_dir)
     study = _study(results_dir)
     threshold = _threshold(study)
     labels = [str(label) for label in np.atleast_1d(cases["label"])]
@@ -116,7 +141,7 @@ def plot_detumbling_rate(results_dir, file_name: str = "detumbling_rate.png") ->
         axis = axes[panel_index]
         members = [i for i in range(len(labels)) if rate is None or omega0[i] == rate]
         for count, index in enumerate(members):
-            part = {name: column[_rows(series, labels[index])] for name, column in series.items()}
+            part = series[index]
             if by_pair:
                 pair = pair_of[index]
                 color = _color(pairs.index(pair), len(pairs))
@@ -270,12 +295,11 @@ def plot_hysteresis(results_dir, file_name: str = "hysteresis.png") -> Path:
     (longest first), the rate above the angle of attack, each case's settling window shaded.
     """
     results_dir = Path(results_dir)
-    series = read_table(results_dir / "detumbling.csv")
-    cases = read_table(results_dir / "hysteresis_cases.csv")
+    cases, series = read_detumbling(results_dir, "hysteresis_cases.csv")
     study = _study(results_dir)
     threshold = _threshold(study)
     labels = [str(label) for label in np.atleast_1d(cases["label"])]
-    ends = [float(np.max(series["t_s"][_rows(series, label)])) for label in labels]
+    ends = [float(np.max(part["t_s"])) for part in series]
     horizons = sorted(set(ends), reverse=True)[:3]
     columns = len(horizons)
     figure = Figure(figsize=(6.0 * columns + 1.5, 8.0), layout="constrained")
@@ -288,7 +312,7 @@ def plot_hysteresis(results_dir, file_name: str = "hysteresis.png") -> Path:
         for index in members:
             label = labels[index]
             color = _color(index, len(labels))
-            part = {name: values[_rows(series, label)] for name, values in series.items()}
+            part = series[index]
             many = bool(np.atleast_1d(cases["realisations"])[index] > 1)
             settle = cases["settling_angle_deg"][index]
             residual = cases["residual_rate_deg_s"][index]

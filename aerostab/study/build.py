@@ -6,7 +6,6 @@ the hysteresis rods, the B-dot controller, its cyclogram and the magnetometer.
 """
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -15,14 +14,15 @@ from aerostab.dynamics import AttitudeModel, initial_state
 from aerostab.environment import CircularOrbit, Environment, ExponentialAtmosphere, load_table_atmosphere
 from aerostab.environment.geomagnetic import magnetic_field_from_name
 from aerostab.montecarlo import (
+    AbstractRateDispersion,
     AngleDispersion,
     FixedRates,
+    MagnitudeRates,
     NormalRates,
     RayleighRates,
     TipOff,
     UniformRates,
 )
-from aerostab.montecarlo.dispersions import AbstractRateDispersion
 from aerostab.simulate import Integrator
 from aerostab.spacecraft import Spacecraft, validate_spacecraft
 from aerostab.torques import TORQUES, HysteresisTorque, ResidualDipoleTorque
@@ -224,32 +224,6 @@ def build_integrator(simulation) -> Integrator:
         locate_face_crossings=simulation.locate_face_crossings,
         method=simulation.method,
     )
-
-
-class MagnitudeRates(AbstractRateDispersion):
-    """Rates of given magnitude along a fixed body direction, or along a uniformly random one.
-
-    The ``tumbling`` law of ``initial.rates``: ``ω0 = |ω0|·u`` with ``u = axis/|axis|``, or
-    ``u = g/|g|``, ``g ~ N(0, I₃)`` (isotropic: uniform on the unit sphere) when ``random``.
-
-    Attributes:
-        magnitude_rad_s: |ω0| [rad/s].
-        axis_B: the fixed direction (3,) (normalised here; ignored when ``random``).
-        random: draw the direction per realisation (static).
-        frame: ``"orbital"`` or ``"inertial"`` (static).
-    """
-
-    magnitude_rad_s: jnp.ndarray
-    axis_B: jnp.ndarray
-    random: bool = eqx.field(static=True, default=False)
-    frame: str = eqx.field(static=True, default="orbital")
-
-    def sample(self, key):
-        if self.random:
-            direction = jax.random.normal(key, (3,))
-        else:
-            direction = jnp.asarray(self.axis_B, dtype=float)
-        return self.magnitude_rad_s * direction / jnp.linalg.norm(direction)
 
 
 def rate_dispersion(rates) -> AbstractRateDispersion:

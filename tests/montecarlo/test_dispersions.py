@@ -13,6 +13,7 @@ from aerostab.montecarlo import (
     STREAMS,
     AngleDispersion,
     FixedRates,
+    MagnitudeRates,
     NormalRates,
     RayleighRates,
     TipOff,
@@ -86,6 +87,37 @@ def test_fixed_rates_and_angles():
     np.testing.assert_array_equal(alpha0, 0.3)
     np.testing.assert_array_equal(plane, 0.7)
     assert TipOff(FixedRates(rates, frame="inertial"), AngleDispersion(0.3)).frame == "inertial"
+
+
+def test_magnitude_rates_random_direction_is_isotropic():
+    """The random direction of the tumbling law is uniform on the unit sphere, |ω0| the magnitude."""
+    magnitude = 30.0 * DEG
+    _, _, omega = _draw(MagnitudeRates(jnp.asarray(magnitude), jnp.asarray([0.0, 0.0, 1.0]), random=True))
+    assert omega.shape == (N, 3) and omega.dtype == np.float64
+    np.testing.assert_allclose(np.linalg.norm(omega, axis=1), magnitude, rtol=1e-13)
+    u = omega / magnitude
+    # uniform on the sphere: E u = 0 (Var u_i = 1/3), E u uᵀ = I/3 (Var u_i² = 1/5 − 1/9 = 4/45,
+    # Var u_i u_j = E u_i² u_j² = 1/15); each within 4 standard errors of N draws
+    assert np.max(np.abs(u.mean(axis=0))) < 4.0 * math.sqrt(1.0 / 3.0 / N)
+    second = u.T @ u / N
+    diagonal, off_diagonal = np.diag(second), second[~np.eye(3, dtype=bool)]
+    assert np.max(np.abs(diagonal - 1.0 / 3.0)) < 4.0 * math.sqrt(4.0 / 45.0 / N)
+    assert np.max(np.abs(off_diagonal)) < 4.0 * math.sqrt(1.0 / 15.0 / N)
+    # Archimedes: each component is uniform on [−1, 1]; the azimuth about it is uniform on [0, 2π)
+    for axis in range(3):
+        assert stats.kstest(u[:, axis], stats.uniform(-1.0, 2.0).cdf).pvalue > P_MIN
+    azimuth = np.mod(np.arctan2(u[:, 1], u[:, 0]), 2.0 * math.pi)
+    assert stats.kstest(azimuth, stats.uniform(0.0, 2.0 * math.pi).cdf).pvalue > P_MIN
+
+
+def test_magnitude_rates_fixed_axis_is_the_normalised_axis():
+    magnitude, axis = 12.0 * DEG, np.array([1.0, -2.0, 2.0])  # |axis| = 3
+    law = MagnitudeRates(jnp.asarray(magnitude), jnp.asarray(axis), frame="inertial")
+    _, _, omega = _draw(law, n=50)
+    expected = magnitude * np.array([1.0, -2.0, 2.0]) / 3.0
+    np.testing.assert_allclose(omega, np.broadcast_to(expected, (50, 3)), rtol=1e-15, atol=1e-18)
+    assert np.all(omega == omega[0])  # the key is not used
+    assert TipOff(law, AngleDispersion(0.0)).frame == "inertial"
 
 
 def test_random_plane_is_uniform_and_independent_of_the_rates():

@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 import aerostab
+from aerostab.plotting.detumbling import read_detumbling
 from aerostab.results import read_table
 from aerostab.study import StudyError, load_study
 from aerostab.study.kinds.bdot import damping_table_markdown, recommended_cyclograms
@@ -67,16 +68,19 @@ def test_summary_has_the_stable_keys(run):
 
 def test_short_holds_remove_energy(run):
     """Holds of 5-10° of rotation (0.25 s at 20 and 40 °/s) slow the tumble; the dipole respects its limit."""
-    series = read_table(run.out_dir / "detumbling.csv")
+    table = read_table(run.out_dir / "detumbling.csv", text_columns=())
     summary = json.loads((run.out_dir / "summary.json").read_text())
-    for case in summary["cases"]:
-        rows = series["label"] == case["label"]
-        rate, energy = series["rate_deg_s"][rows], series["kinetic_energy_J"][rows]
-        assert series["t_s"][rows][0] == 0.0 and series["t_s"][rows][-1] == pytest.approx(100.0)
+    assert "label" not in table and sorted(set(table["case_index"])) == [0.0, 1.0]  # rows keyed by the case index
+    for index, case in enumerate(summary["cases"]):
+        series = {name: column[table["case_index"] == index] for name, column in table.items()}
+        rate, energy = series["rate_deg_s"], series["kinetic_energy_J"]
+        assert series["t_s"][0] == 0.0 and series["t_s"][-1] == pytest.approx(100.0)
+        # a row every 5 s of the records 0.75 s apart: this case's rows only
+        np.testing.assert_array_less(np.abs(np.diff(series["t_s"]) - 5.0), 0.75 + 1e-9)
         assert rate[0] == pytest.approx(case["omega0_deg_s"], rel=1e-9)
         assert case["final_rate_deg_s"] < case["omega0_deg_s"] and not case["spun_up"]
         assert energy[-1] < energy[0]
-        dipole = np.stack([series[f"dipole_{axis}_A_m2"][rows] for axis in "xyz"])
+        dipole = np.stack([series[f"dipole_{axis}_A_m2"] for axis in "xyz"])
         assert np.max(np.abs(dipole)) <= 0.2 * 0.5 * (1 + 1e-12)  # I_max · S_c per axis
         assert np.max(np.abs(dipole)) > 1e-3  # the coils did act
 
@@ -99,7 +103,15 @@ def test_tables_samples_and_figures(run):
     assert "| 20 |" in markdown and "| 40 |" in markdown
     cases = read_table(run.out_dir / "detumbling_cases.csv")
     summary = json.loads((run.out_dir / "summary.json").read_text())
+    assert list(cases)[:3] == ["case_index", "label", "omega0_deg_s"]
+    assert list(cases["case_index"]) == [0.0, 1.0] and list(cases["label"]) == [c["label"] for c in summary["cases"]]
     np.testing.assert_allclose(cases["final_rate_deg_s"], [c["final_rate_deg_s"] for c in summary["cases"]])
+    # the figures' reader joins the two files: each case gets its own rows
+    read_cases, series = read_detumbling(run.out_dir)
+    assert list(read_cases["label"]) == list(cases["label"]) and len(series) == 2
+    for part, case in zip(series, summary["cases"], strict=True):
+        assert part["rate_deg_s"][0] == pytest.approx(case["omega0_deg_s"], rel=1e-9)
+        assert part["t_s"][-1] == pytest.approx(100.0)
     with np.load(run.out_dir / "samples.npz") as samples:
         assert samples["damping_time_s"].shape == (2, 1) and samples["initial_rates_deg_s"].shape == (2, 1, 3)
         np.testing.assert_allclose(np.linalg.norm(samples["initial_rates_deg_s"][:, 0], axis=1), [20, 40])

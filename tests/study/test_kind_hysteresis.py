@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import aerostab
+from aerostab.plotting.detumbling import read_detumbling
 from aerostab.results import read_table
 from aerostab.study import StudyError, load_study
 
@@ -63,25 +64,27 @@ def test_summary_keys_and_settling(run):
     assert alone["omega0_deg_s"] == 0.5 and alone["damping_time_s"] == 0.0  # below 2 °/s from the start
     assert bdot["final_rate_deg_s"] < 20.0
 
-    series = read_table(run.out_dir / "detumbling.csv")
-    rows = series["label"] == "rods alone"
-    t, alpha, rate = series["t_s"][rows], series["alpha_deg"][rows], series["rate_deg_s"][rows]
+    _, (rods_alone, with_bdot) = read_detumbling(run.out_dir, "hysteresis_cases.csv")
+    t, alpha, rate = rods_alone["t_s"], rods_alone["alpha_deg"], rods_alone["rate_deg_s"]
     np.testing.assert_allclose(np.diff(t), 10.0, rtol=1e-9)  # without coils the records are output_step_s apart
     assert alpha[0] == pytest.approx(30.0, abs=1e-6)
     window = t >= 600.0 - 50.0
     assert alone["settling_angle_deg"] == pytest.approx(np.max(alpha[window]), rel=1e-9)
     assert alone["residual_rate_deg_s"] == pytest.approx(np.mean(rate[window]), rel=1e-9)
     for axis in "xyz":  # no coils, no dipole
-        assert np.all(series[f"dipole_{axis}_A_m2"][rows] == 0.0)
-    rows = series["label"] == "B-dot with rods"
-    window = series["t_s"][rows] >= 100.0 - 50.0
-    assert np.max(series["alpha_deg"][rows][window]) <= bdot["settling_angle_deg"] + 1e-9  # rows are a subset
+        assert np.all(rods_alone[f"dipole_{axis}_A_m2"] == 0.0)
+    window = with_bdot["t_s"] >= 100.0 - 50.0
+    assert with_bdot["t_s"][-1] == pytest.approx(100.0)
+    assert np.max(with_bdot["alpha_deg"][window]) <= bdot["settling_angle_deg"] + 1e-9  # rows are a subset
 
 
 def test_tables_and_figure(run):
     cases = read_table(run.out_dir / "hysteresis_cases.csv")
-    assert list(cases["label"]) == ["rods alone", "B-dot with rods"]
+    assert list(cases["case_index"]) == [0.0, 1.0] and list(cases["label"]) == ["rods alone", "B-dot with rods"]
     assert list(cases["control"]) == ["none", "bdot"]
+    shared = read_table(run.out_dir / "detumbling_cases.csv")
+    assert list(shared["case_index"]) == [0.0, 1.0] and list(shared["label"]) == list(cases["label"])
+    assert list(shared["control"]) == ["none", "bdot"] and "label" not in read_table(run.out_dir / "detumbling.csv")
     assert (run.out_dir / "hysteresis.png").stat().st_size > 0
     with np.load(run.out_dir / "samples.npz") as samples:
         assert samples["damping_time_s"].shape == (2, 1)

@@ -6,7 +6,7 @@ Per case (SPEC §8, §9 item 4; paper Fig. 3):
    dispersion of ``initial.rates`` (normal: :class:`~aerostab.montecarlo.NormalRates` with the
    given 3σ; rayleigh: :class:`~aerostab.montecarlo.RayleighRates`; uniform:
    :class:`~aerostab.montecarlo.UniformRates`; fixed: :class:`~aerostab.montecarlo.FixedRates`; tumbling:
-   :class:`~aerostab.study.build.MagnitudeRates`)
+   :class:`~aerostab.montecarlo.dispersions.MagnitudeRates`)
    in the section's frame, α0 in the fixed plane ``initial.plane_angle_deg``;
 2. :func:`aerostab.montecarlo.run_ensemble` over ``montecarlo.realisations`` realisations
    (seed ``montecarlo.seed``, chunks of ``montecarlo.chunk_size``, checkpoints for ``--resume``);

@@ -24,10 +24,10 @@ import numpy as np
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.kinds.magnetic import (
     COMMON_SECTIONS,
-    DAMPING_QUANTILES,
     SECTIONS,
     DetumblingSection,
     case_entry,
+    cases_table,
     kind_issues,
     run_detumbling_cases,
     samples,
@@ -50,13 +50,16 @@ OUTPUTS_DOC = """\
   damping_time_s, final_rate_deg_s, spun_up, recommended, label`.
 - `damping_table.md`: the same as a Markdown table, initial rates down, (Δm, Δctr) across
   (one row per case when other keys vary too), the recommended cyclogram per rate in bold.
-- `detumbling_cases.csv`: one row per case with the summary's numbers (quantiles as
-  `damping_q05_s` … `damping_q95_s`).
-- `detumbling.csv`: per case the per-cycle records at `simulation.output_step_s`: `label, t_s,
+- `detumbling_cases.csv`: one row per case: `case_index` (its index in the study, 0, 1, …), `label`,
+  the case's parameters (`omega0_deg_s, dt_measure_s, dt_compute_s, dt_control_s, dt_delay_s,
+  gain, control, rods, realisations`) and the summary's numbers (quantiles as `damping_q05_s` …
+  `damping_q95_s`).
+- `detumbling.csv`: per case the per-cycle records at `simulation.output_step_s`: `case_index, t_s,
   rate_deg_s, rate_q05_deg_s, rate_q50_deg_s, rate_q95_deg_s, alpha_deg, alpha_q50_deg,
-  kinetic_energy_J, dipole_x_A_m2, dipole_y_A_m2, dipole_z_A_m2` — |ω| (inertial) of realisation 0
-  and its quantiles over the realisations, α, the kinetic energy and the dipole held in the
-  cycle that starts there (realisation 0).
+  kinetic_energy_J, dipole_x_A_m2, dipole_y_A_m2, dipole_z_A_m2` — `case_index` is the case's index (its
+  label and parameters are in `detumbling_cases.csv`), then |ω| (inertial) of realisation 0 and
+  its quantiles over the realisations, α, the kinetic energy and the dipole held in the cycle that
+  starts there (realisation 0).
 - `samples.npz`: `case_labels`, `damping_time_s`, `final_rate_deg_s`, `spun_up`, `failed` of shape
   [n_cases, n_realisations] and `initial_rates_deg_s` [n_cases, n_realisations, 3].
 - `detumbling_rate.png`: |ω|(t) per case (one panel per initial rate when the study has
@@ -172,29 +175,6 @@ def damping_table_markdown(entries: list[dict], recommended: list[dict], thresho
                 f"{_number(entry['dt_control_s'])} | {_cell(entry, chosen)} | {final} |"
             )
     return "\n".join(lines) + "\n"
-
-
-def cases_table(entries: list[dict]) -> dict[str, np.ndarray]:
-    """Columns of detumbling_cases.csv."""
-    columns = dict(
-        label=np.array([e["label"] for e in entries], dtype=object),
-        omega0_deg_s=np.array([_nan(e["omega0_deg_s"]) for e in entries], dtype=float),
-    )
-    for name in ("dt_measure_s", "dt_compute_s", "dt_control_s", "dt_delay_s", "gain"):
-        columns[name] = np.array([e[name] for e in entries], dtype=float)
-    columns["control"] = np.array([e["control"] for e in entries], dtype=object)
-    columns["rods"] = np.array([e["rods"] for e in entries], dtype=bool)
-    columns["realisations"] = np.array([e["realisations"] for e in entries])
-    columns["failed"] = np.array([e["failed"] for e in entries])
-    for name in ("damping_time_s", "final_rate_deg_s", "initial_rate_deg_s", "max_rate_deg_s"):
-        columns[name] = np.array([_nan(e[name]) for e in entries], dtype=float)
-    columns["spun_up"] = np.array([e["spun_up"] for e in entries], dtype=bool)
-    columns["spun_up_fraction"] = np.array([_nan(e["spun_up_fraction"]) for e in entries], dtype=float)
-    columns["damped_fraction"] = np.array([_nan(e["damped_fraction"]) for e in entries], dtype=float)
-    for p in DAMPING_QUANTILES:
-        name = f"damping_q{p.split('.')[1].ljust(2, '0')}_s"
-        columns[name] = np.array([_nan(e["damping_time_s_quantiles"][p]) for e in entries], dtype=float)
-    return columns
 
 
 class BdotKind(StudyKind):

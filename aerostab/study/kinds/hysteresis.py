@@ -24,6 +24,7 @@ from aerostab.study.kinds.magnetic import (
     SECTIONS,
     HysteresisDetumblingSection,
     case_entry,
+    cases_table,
     finite_or_none,
     kind_issues,
     run_detumbling_cases,
@@ -39,10 +40,11 @@ OUTPUTS_DOC = """\
   (`dt_measure_s, dt_control_s, realisations, failed, …`). `settling_angle_deg`: the largest α over
   the last `detumbling.settling_window_s`; `residual_rate_deg_s`: the mean inertial |ω| over it
   (compare `orbital_rate_deg_s`, the rate of a satellite that follows the flow).
-- `hysteresis_cases.csv`: one row per case: `label, omega0_deg_s, control, rods, damping_time_s,
-  final_rate_deg_s, spun_up, settling_angle_deg, residual_rate_deg_s, orbital_rate_deg_s,
-  final_alpha_deg, realisations, failed`.
-- `detumbling.csv`, `samples.npz`: as for `bdot`.
+- `hysteresis_cases.csv`: one row per case: `case_index, label, control, rods, omega0_deg_s,
+  damping_time_s, final_rate_deg_s, settling_angle_deg, residual_rate_deg_s, orbital_rate_deg_s,
+  final_alpha_deg, spun_up, settling_window_s, realisations, failed` (`case_index`: the case's index in
+  the study).
+- `detumbling_cases.csv`, `detumbling.csv` (rows keyed by `case_index`), `samples.npz`: as for `bdot`.
 - `hysteresis.png`: |ω|(t) (log scale, the threshold and the orbital rate dashed) and α(t), one
   line per case, the settling window shaded.
 """
@@ -114,7 +116,10 @@ class HysteresisKind(StudyKind):
             entry["orbital_rate_deg_s"] = orbital_rate_deg_s(run.study.orbit)
             entry["settling_window_s"] = window
             entries.append(entry)
-        table = dict(label=np.array([e["label"] for e in entries], dtype=object))
+        table = dict(
+            case_index=np.arange(len(entries), dtype=np.int64),
+            label=np.array([e["label"] for e in entries], dtype=object),
+        )
         table["control"] = np.array([e["control"] for e in entries], dtype=object)
         table["rods"] = np.array([e["rods"] for e in entries], dtype=bool)
         for name in HYSTERESIS_COLUMNS:
@@ -132,7 +137,11 @@ class HysteresisKind(StudyKind):
                 spun_up_cases=sum(e["spun_up"] for e in entries),
                 cases=entries,
             ),
-            tables={"hysteresis_cases.csv": table, "detumbling.csv": time_series_table(runs)},
+            tables={
+                "hysteresis_cases.csv": table,
+                "detumbling_cases.csv": cases_table(entries),
+                "detumbling.csv": time_series_table(runs),
+            },
             arrays=dict(sampled),
             npz={"samples.npz": sampled},
             seeds={case.label: int(case.study.montecarlo.seed) for case in cases},

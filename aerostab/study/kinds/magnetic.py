@@ -36,11 +36,25 @@ one compiled function). With several realisations a case reports the median damp
 realisation that never damps counts as +∞, so the median is null when half or more never damp),
 the median final rate, ``spun_up`` if any realisation spun up, and the distribution
 (quantiles, the damped and spun-up fractions).
+
+**Checkpoints** (``aerostab run … --resume``). Each finished chunk of a group is saved in the
+run's checkpoint folder, ``group_<k>/chunk_<start>_<stop>.npz`` (its lanes, their case and
+realisation indices, and the records), beside a ``manifest.json`` that holds the inputs the
+records depend on (:func:`checkpoint_inputs`), their hash and a hash of the built model,
+controller, cyclogram and initial states (the helpers of :mod:`aerostab.montecarlo.ensemble`).
+A resumed run loads the finished chunks and computes only the others; a manifest that does not
+match raises :class:`~aerostab.montecarlo.CheckpointMismatchError` naming the keys that differ.
+Without ``--resume`` a run starts over. The missing chunks run exactly as in an uninterrupted run
+(the same lanes, padding and chunk size, the latter taken from the manifest), so a resumed run
+gives the same bits.
 """
 
 import dataclasses
+import hashlib
+import json
 import math
 import sys
+from pathlib import Path
 from typing import Literal
 
 import equinox as eqx
@@ -60,8 +74,17 @@ from aerostab.control.magnetometer import (
     DEFAULT_SAMPLE_INTERVAL_S,
 )
 from aerostab.detumbling import DEFAULT_DETUMBLING_MAX_STEP_S, DetumblingSteps, simulate_detumbling
-from aerostab.dynamics import initial_state
+from aerostab.dynamics import STATE_SIZE, initial_state
 from aerostab.montecarlo.dispersions import realisation_keys, sample_batch
+from aerostab.montecarlo.ensemble import (
+    CheckpointMismatchError,
+    chunk_path,
+    finished_chunks,
+    load_chunk,
+    model_fingerprint,
+    prepare_checkpoints,
+    save_chunk,
+)
 from aerostab.study.build import (
     build_controller,
     build_cyclogram,
@@ -276,7 +299,7 @@ class DetumblingMonteCarloSection(MonteCarloSection):
     chunk_size: int | None = option(
         None,
         ge=1,
-        description="Realisations per vmapped chunk; results do not depend on it.",
+        description="Realisations per vmapped chunk (and per checkpoint of `--resume`); results do not depend on it.",
         default_text="chosen from a memory budget",
     )
 
@@ -568,73 +591,257 @@ def chunk_lanes(montecarlo, n_lanes: int, n_records: int) -> int:
     return int(max(1, min(by_memory, MAX_CHUNK_LANES, n_lanes)))
 
 
-def run_detumbling_cases(cases, context, kind_name: str) -> list[CaseRun]:
-    """Simulate every realisation of every case (grouped and chunked, see the module docstring)."""
+def _run_chunk(model, y0s, keys, horizon_s, cyclogram, magnetometer, controller, steps, count: int) -> dict:
+    """One chunk of lanes (padded to the compiled width): numpy records of its first ``count`` lanes."""
+    result = jax.device_get(_SIMULATE_LANES(model, y0s, keys, horizon_s, cyclogram, magnetometer, controller, steps))
+    keep = slice(0, count)
+    return dict(
+        time_s=np.asarray(result.time_s, dtype=float)[0],
+        rate_deg_s=np.asarray(result.rate_deg_s, dtype=float)[keep],
+        alpha_deg=np.asarray(result.alpha_deg, dtype=float)[keep],
+        final_state=np.asarray(result.final_state, dtype=float)[keep],
+        failed=np.asarray(result.failed, dtype=bool)[keep].reshape(-1),
+        kinetic_energy_J=np.asarray(result.kinetic_energy_J, dtype=float)[keep],
+        dipole_A_m2=np.asarray(result.dipole_A_m2, dtype=float)[keep],
+    )
 
-    groups: dict[str, list[int]] = {}
+
+# --------------------------------------------------------------------------------------------
+# Checkpoints
+
+
+#: Format of a group's checkpoint manifest (bump when the chunk files change).
+CHECKPOINT_FORMAT = "aerostab-detumbling-checkpoint/1"
+
+
+def _flatten(mapping: dict, prefix: str = "") -> dict:
+    flat = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            flat.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def checkpoint_inputs(cases, members) -> dict:
+    """The resolved inputs that the records of a group of cases depend on, by dotted key (JSON values).
+
+    Every key of the group's first case except the header's ``name`` and ``description``, the
+    ``detumbling`` section (it only judges the records), ``montecarlo.chunk_size`` (the manifest
+    holds the chunking on its own) and, with coils, ``simulation.output_step_s`` (then only the
+    spacing of the CSV rows; without coils it is the record interval and counts); then per case
+    ``cases.<i>.label`` and ``cases.<i>.initial.…``, ``i`` the case's index in the study.
+    """
+    first = cases[members[0]].study
+    inputs = _flatten(first.model_dump(mode="json", exclude={"name", "description", "detumbling", "initial"}))
+    inputs.pop("montecarlo.chunk_size", None)
+    if first.control.mode != "none":
+        inputs.pop("simulation.output_step_s", None)
+    for index in members:
+        case = cases[index]
+        inputs[f"cases.{index}.label"] = case.label
+        inputs.update(_flatten(case.study.initial.model_dump(mode="json"), f"cases.{index}.initial."))
+    return json.loads(json.dumps(inputs))  # as the manifest reads back
+
+
+def _chunk_shapes(count: int, n_first: int) -> dict[str, tuple]:
+    """Shapes of a chunk file's arrays (``None``: the record count, not known before the first chunk)."""
+    return dict(
+        time_s=(None,),
+        rate_deg_s=(count, None),
+        alpha_deg=(count, None),
+        final_state=(count, STATE_SIZE),
+        failed=(count,),
+        cases=(count,),
+        realisations=(count,),
+        first_lanes=(n_first,),
+        kinetic_energy_J=(n_first, None),
+        dipole_A_m2=(n_first, None, 3),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# The run
+
+
+@dataclasses.dataclass
+class _Group:
+    """Cases that share a model, controller and cyclogram: their lanes run in the same chunks."""
+
+    members: list[int]
+    model: object
+    magnetometer: object
+    controller: object
+    cyclogram: object
+    steps: DetumblingSteps
+    n_real: int
+    y0_all: jnp.ndarray
+    keys_all: jnp.ndarray
+    rates_deg_s: list[np.ndarray]
+    horizon_s: float
+    chunk: int
+    directory: Path | None
+
+    @property
+    def n_lanes(self) -> int:
+        return self.n_real * len(self.members)
+
+    @property
+    def bounds(self) -> list[tuple[int, int]]:
+        return [(start, min(start + self.chunk, self.n_lanes)) for start in range(0, self.n_lanes, self.chunk)]
+
+
+def _prepare_group(cases, members, position: int, context, kind_name: str) -> _Group:
+    """Model, controller, initial states and keys of a group; its checkpoint folder checked or started."""
+    first = cases[members[0]].study
+    model = build_model(first)
+    magnetometer = build_magnetometer(first.magnetometer)
+    controller = build_controller(first.control)
+    if controller is None:
+        cyclogram = build_record_cyclogram(first.simulation.output_step_s, first.magnetometer.sample_interval_s)
+    else:
+        cyclogram = build_cyclogram(first.control, first.magnetometer)
+    steps = DetumblingSteps(max_step_s=float(first.simulation.max_step_s))
+    seed = int(first.montecarlo.seed)
+    n_real = int(first.montecarlo.realisations)
+    indices = jnp.arange(n_real)
+    y0_parts, rate_parts = [], []
+    for index in members:  # the cases of a group share the model: only their tip-offs differ
+        y0, rates = _initial_states(model, build_tip_off(cases[index].study.initial), seed, indices)
+        y0_parts.append(np.asarray(y0))
+        rate_parts.append(np.rad2deg(np.asarray(rates)))
+    y0_all = np.concatenate(y0_parts)
+    keys_one = realisation_keys(seed, "sensor_noise", indices)
+    keys_all = jnp.concatenate([keys_one] * len(members))
+    horizon_s = float(first.simulation.horizon_s)
+    period = float(np.asarray(cyclogram.period_s))
+    n_lanes = n_real * len(members)
+    chunk = chunk_lanes(first.montecarlo, n_lanes, int(math.ceil(horizon_s / period)) + 2)
+    directory = None
+    if context.checkpoint_dir is not None:
+        directory = Path(context.checkpoint_dir) / f"group_{position}"
+        inputs = checkpoint_inputs(cases, members)
+        manifest = dict(
+            format=CHECKPOINT_FORMAT,
+            kind=kind_name,
+            lanes=n_lanes,
+            chunk_size=chunk,
+            inputs=inputs,
+            fingerprint=hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16],
+            model_fingerprint=model_fingerprint(model, magnetometer, controller, cyclogram, steps, horizon_s, y0_all),
+        )
+        manifest = prepare_checkpoints(directory, manifest, context.resume, first.montecarlo.chunk_size)
+        chunk = int(manifest["chunk_size"])
+    return _Group(
+        members=list(members),
+        model=model,
+        magnetometer=magnetometer,
+        controller=controller,
+        cyclogram=cyclogram,
+        steps=steps,
+        n_real=n_real,
+        y0_all=jnp.asarray(y0_all),
+        keys_all=keys_all,
+        rates_deg_s=rate_parts,
+        horizon_s=horizon_s,
+        chunk=chunk,
+        directory=directory,
+    )
+
+
+def _compute_chunk(group: _Group, start: int, stop: int) -> dict:
+    """The records of lanes ``start … stop − 1`` of a group (what a chunk file holds)."""
+    lanes = np.arange(start, stop)
+    padded = np.concatenate([lanes, np.full(group.chunk - lanes.size, lanes[-1])])
+    part = _run_chunk(
+        group.model,
+        group.y0_all[padded],
+        group.keys_all[padded],
+        group.horizon_s,
+        group.cyclogram,
+        group.magnetometer,
+        group.controller,
+        group.steps,
+        lanes.size,
+    )
+    first = lanes % group.n_real == 0  # realisation 0 of a case: keep its energy and dipole records
+    part["kinetic_energy_J"] = part["kinetic_energy_J"][first]
+    part["dipole_A_m2"] = part["dipole_A_m2"][first]
+    part["first_lanes"] = lanes[first]
+    part["cases"] = np.asarray(group.members)[lanes // group.n_real]
+    part["realisations"] = lanes % group.n_real
+    return part
+
+
+def _load_group_chunk(group: _Group, start: int, stop: int) -> dict:
+    lanes = np.arange(start, stop)
+    shapes = _chunk_shapes(lanes.size, int(np.count_nonzero(lanes % group.n_real == 0)))
+    path = chunk_path(group.directory, start, stop)
+    part = load_chunk(path, lanes, shapes)
+    n_records = part["time_s"].size
+    if any(part[name].shape[1] != n_records for name in ("rate_deg_s", "alpha_deg", "kinetic_energy_J", "dipole_A_m2")):
+        raise CheckpointMismatchError(f"checkpoint {path}: its records do not match its {n_records} record times")
+    return part
+
+
+def run_detumbling_cases(cases, context, kind_name: str) -> list[CaseRun]:
+    """Simulate every realisation of every case (grouped and chunked, see the module docstring).
+
+    With ``context.checkpoint_dir`` each finished chunk of a group is saved in
+    ``<checkpoint_dir>/group_<k>/`` (:mod:`aerostab.montecarlo.ensemble`'s chunk files and
+    manifest; the manifest holds :func:`checkpoint_inputs`, their hash and a hash of the built
+    model, controller, cyclogram and initial states); ``context.resume`` loads the finished
+    chunks and computes only the others, or raises
+    :class:`~aerostab.montecarlo.CheckpointMismatchError` naming the inputs that differ.
+    """
+
+    grouped: dict[str, list[int]] = {}
     for index, case in enumerate(cases):
-        groups.setdefault(_group_key(case.study), []).append(index)
+        grouped.setdefault(_group_key(case.study), []).append(index)
+    groups = [
+        _prepare_group(cases, members, position, context, kind_name)
+        for position, members in enumerate(grouped.values())
+    ]
     runs: list[CaseRun | None] = [None] * len(cases)
-    total_lanes = sum(case.study.montecarlo.realisations for case in cases)
+    plan = [(group, *finished_chunks(group.directory, group.bounds, context.resume)) for group in groups]
     bar = tqdm(
-        total=total_lanes,
+        total=sum(group.n_lanes for group in groups),
         desc=kind_name,
         unit="run",
         file=sys.stderr,
         disable=None if context.progress is None else not context.progress,
     )
-    for members in groups.values():
-        first = cases[members[0]].study
-        model = build_model(first)
-        magnetometer = build_magnetometer(first.magnetometer)
-        controller = build_controller(first.control)
-        if controller is None:
-            cyclogram = build_record_cyclogram(first.simulation.output_step_s, first.magnetometer.sample_interval_s)
-        else:
-            cyclogram = build_cyclogram(first.control, first.magnetometer)
-        steps = DetumblingSteps(max_step_s=float(first.simulation.max_step_s))
-        seed = int(first.montecarlo.seed)
-        n_real = int(first.montecarlo.realisations)
-        indices = jnp.arange(n_real)
-        y0_parts, rate_parts = [], []
-        for index in members:  # the cases of a group share the model: only their tip-offs differ
-            y0, rates = _initial_states(model, build_tip_off(cases[index].study.initial), seed, indices)
-            y0_parts.append(np.asarray(y0))
-            rate_parts.append(np.rad2deg(np.asarray(rates)))
-        y0_all = jnp.asarray(np.concatenate(y0_parts))
-        keys_one = realisation_keys(seed, "sensor_noise", indices)
-        keys_all = jnp.concatenate([keys_one] * len(members))
-        horizon_s = float(first.simulation.horizon_s)
-        period = float(np.asarray(cyclogram.period_s))
-        n_lanes = n_real * len(members)
-        chunk = chunk_lanes(first.montecarlo, n_lanes, int(math.ceil(horizon_s / period)) + 2)
-        collected: dict[str, list] = {name: [] for name in ("rate", "alpha", "final", "failed")}
-        first_records: dict[int, tuple] = {}
-        time_s = None
-        for start in range(0, n_lanes, chunk):
-            lanes = np.arange(start, min(start + chunk, n_lanes))
-            padded = np.concatenate([lanes, np.full(chunk - lanes.size, lanes[-1])])
-            result = _SIMULATE_LANES(
-                model, y0_all[padded], keys_all[padded], horizon_s, cyclogram, magnetometer, controller, steps
+    n_failed = 0
+    for group, done, todo in plan:
+        parts: dict[int, dict] = {}
+        for start, stop in done:
+            parts[start] = _load_group_chunk(group, start, stop)
+            n_failed += int(np.count_nonzero(parts[start]["failed"]))
+            bar.set_postfix(failed=n_failed, refresh=False)
+            bar.update(stop - start)
+        for start, stop in todo:
+            parts[start] = _compute_chunk(group, start, stop)
+            if group.directory is not None:
+                save_chunk(group.directory, start, stop, np.arange(start, stop), parts[start])
+            n_failed += int(np.count_nonzero(parts[start]["failed"]))
+            bar.set_postfix(failed=n_failed, refresh=False)
+            bar.update(stop - start)
+        ordered = [parts[start] for start in sorted(parts)]
+        time_s = ordered[0]["time_s"]
+        if not all(np.array_equal(part["time_s"], time_s) for part in ordered):
+            raise CheckpointMismatchError(
+                f"checkpoints in {group.directory} have other record times than this run; run without resume"
             )
-            result = jax.device_get(result)
-            keep = slice(0, lanes.size)
-            if time_s is None:
-                time_s = np.asarray(result.time_s, dtype=float)[0]
-            collected["rate"].append(np.asarray(result.rate_deg_s, dtype=float)[keep])
-            collected["alpha"].append(np.asarray(result.alpha_deg, dtype=float)[keep])
-            collected["final"].append(np.asarray(result.final_state, dtype=float)[keep])
-            collected["failed"].append(np.asarray(result.failed, dtype=bool)[keep].reshape(-1))
-            for position, lane in enumerate(lanes):
-                if lane % n_real == 0:  # realisation 0 of a case: keep its energy and dipole records
-                    first_records[int(lane // n_real)] = (
-                        np.asarray(result.kinetic_energy_J, dtype=float)[position],
-                        np.asarray(result.dipole_A_m2, dtype=float)[position],
-                    )
-            bar.update(lanes.size)
-        stacked = {name: np.concatenate(parts) for name, parts in collected.items()}
-        for position, index in enumerate(members):
-            rows = slice(position * n_real, (position + 1) * n_real)
+        stacked = {name: np.concatenate([part[name] for part in ordered]) for name in ordered[0] if name != "time_s"}
+        first_records = {
+            int(lane // group.n_real): (energy, dipole)
+            for lane, energy, dipole in zip(
+                stacked["first_lanes"], stacked["kinetic_energy_J"], stacked["dipole_A_m2"], strict=True
+            )
+        }
+        for position, index in enumerate(group.members):
+            rows = slice(position * group.n_real, (position + 1) * group.n_real)
             case = cases[index]
             energy, dipole = first_records[position]
             run = CaseRun(
@@ -642,13 +849,13 @@ def run_detumbling_cases(cases, context, kind_name: str) -> list[CaseRun]:
                 study=case.study,
                 omega0_deg_s=omega0_deg_s(case.study.initial),
                 time_s=time_s,
-                rate_deg_s=stacked["rate"][rows],
-                alpha_deg=stacked["alpha"][rows],
+                rate_deg_s=stacked["rate_deg_s"][rows],
+                alpha_deg=stacked["alpha_deg"][rows],
                 kinetic_energy_J=energy,
                 dipole_A_m2=dipole,
-                final_state=stacked["final"][rows],
+                final_state=stacked["final_state"][rows],
                 failed=stacked["failed"][rows],
-                initial_rates_deg_s=rate_parts[position],
+                initial_rates_deg_s=group.rates_deg_s[position],
             )
             judged = detumbling_metrics(
                 time_s,
@@ -679,9 +886,14 @@ def output_indices(time_s, output_step_s: float) -> np.ndarray:
 
 
 def time_series_table(runs: list[CaseRun]) -> dict[str, np.ndarray]:
-    """detumbling.csv: per case the records at the output spacing (see OUTPUTS_DOC of the kinds)."""
+    """detumbling.csv: per case the records at the output spacing (see OUTPUTS_DOC of the kinds).
+
+    Each row names its case by ``case_index``, the index of the case in the study (the row of
+    detumbling_cases.csv, :func:`cases_table`, that holds its label and parameters): a sweep's
+    labels are long, and written on every row they made most of the file.
+    """
     parts = []
-    for run in runs:
+    for index, run in enumerate(runs):
         rows = output_indices(run.time_s, run.study.simulation.output_step_s)
         ok = ~run.failed
         rate = run.rate_deg_s[ok][:, rows] if ok.any() else np.full((1, rows.size), np.nan)
@@ -689,7 +901,7 @@ def time_series_table(runs: list[CaseRun]) -> dict[str, np.ndarray]:
         quantile = lambda values, q: np.quantile(values, q, axis=0)  # noqa: E731
         parts.append(
             dict(
-                label=np.full(rows.size, run.label, dtype=object),
+                case_index=np.full(rows.size, index, dtype=np.int64),
                 t_s=run.time_s[rows],
                 rate_deg_s=run.rate_deg_s[0, rows],
                 rate_q05_deg_s=quantile(rate, 0.05),
@@ -756,3 +968,32 @@ def case_entry(run: CaseRun) -> dict:
         damped_fraction=distribution["damped_fraction"],
         damping_time_s_quantiles=distribution["damping_time_s_quantiles"],
     )
+
+
+def _nan(value):
+    return np.nan if value is None else value
+
+
+def cases_table(entries: list[dict]) -> dict[str, np.ndarray]:
+    """Columns of detumbling_cases.csv: one row per case, ``case_index`` (its index in the study, the key of
+    the rows of detumbling.csv), ``label``, the case's parameters and its summary numbers."""
+    columns = dict(
+        case_index=np.arange(len(entries), dtype=np.int64),
+        label=np.array([e["label"] for e in entries], dtype=object),
+        omega0_deg_s=np.array([_nan(e["omega0_deg_s"]) for e in entries], dtype=float),
+    )
+    for name in ("dt_measure_s", "dt_compute_s", "dt_control_s", "dt_delay_s", "gain"):
+        columns[name] = np.array([e[name] for e in entries], dtype=float)
+    columns["control"] = np.array([e["control"] for e in entries], dtype=object)
+    columns["rods"] = np.array([e["rods"] for e in entries], dtype=bool)
+    columns["realisations"] = np.array([e["realisations"] for e in entries])
+    columns["failed"] = np.array([e["failed"] for e in entries])
+    for name in ("damping_time_s", "final_rate_deg_s", "initial_rate_deg_s", "max_rate_deg_s"):
+        columns[name] = np.array([_nan(e[name]) for e in entries], dtype=float)
+    columns["spun_up"] = np.array([e["spun_up"] for e in entries], dtype=bool)
+    columns["spun_up_fraction"] = np.array([_nan(e["spun_up_fraction"]) for e in entries], dtype=float)
+    columns["damped_fraction"] = np.array([_nan(e["damped_fraction"]) for e in entries], dtype=float)
+    for p in DAMPING_QUANTILES:
+        name = f"damping_q{p.split('.')[1].ljust(2, '0')}_s"
+        columns[name] = np.array([_nan(e["damping_time_s_quantiles"][p]) for e in entries], dtype=float)
+    return columns
