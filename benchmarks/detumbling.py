@@ -35,6 +35,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import aerostab as A  # noqa: E402
+from aerostab import compilation  # noqa: E402
 from aerostab.control import BdotController, Cyclogram, Magnetometer, damping_time_s, spun_up  # noqa: E402
 from aerostab.detumbling import DetumblingSteps, simulate_detumbling  # noqa: E402
 from aerostab.environment import CircularOrbit, Environment, magnetic_field_from_name  # noqa: E402
@@ -117,7 +118,7 @@ def main():
 
     y0_all = initial_states(model, args.realisations, args.rate_deg_s)
     keys_all = realisation_keys(SEED, "sensor_noise", jnp.arange(args.realisations))
-    batched = jax.jit(jax.vmap(one))
+    batched = jax.jit(jax.vmap(one), compiler_options=compilation.compiler_options())  # as the study kinds
     start = time.perf_counter()
     compiled = batched.lower(y0_all[:chunk], keys_all[:chunk]).compile()
     compile_s = time.perf_counter() - start

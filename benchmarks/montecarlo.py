@@ -55,6 +55,7 @@ import baselines  # noqa: E402
 
 import aerostab  # noqa: E402
 import aerostab.dynamics  # noqa: E402
+from aerostab import compilation  # noqa: E402
 from aerostab.montecarlo import ensemble  # noqa: E402
 from aerostab.montecarlo.dispersions import AngleDispersion, NormalRates, TipOff  # noqa: E402
 from aerostab.simulate import Integrator, simulate  # noqa: E402
@@ -94,7 +95,9 @@ def engine_errors(model, y0, reference_deg, method):
     rows = []
     for h in sorted(ENGINE_STEPS_S[method], reverse=True):
         integrator = Integrator(h, method=method, until_horizon=True)
-        run = eqx.filter_jit(jax.vmap(lambda y, integrator=integrator: simulate(model, y, HORIZON_S, integrator)))
+        run = compilation.filter_jit(
+            jax.vmap(lambda y, integrator=integrator: simulate(model, y, HORIZON_S, integrator))
+        )
         result = run(jnp.asarray(y0))
         error = float(np.max(np.abs(np.degrees(np.asarray(result.alpha_max_rad)) - reference_deg)))
         rows.append(dict(setting=h, alpha_max_error_deg=error, method=method))

@@ -14,7 +14,7 @@ Chunking. The realisations ``0 … n−1`` are put in the order of :func:`schedu
 tip-off rate, so that a chunk holds lanes of similar work) and cut into chunks of
 ``chunk_size``; one compiled function (``eqx.filter_jit`` of a ``vmap``) runs every chunk. Its
 batch has a fixed number of
-lanes (the chunk size rounded up to a multiple of the device count), and a short chunk (the
+lanes (the chunk size rounded up to whole vector registers on every device), and a short chunk (the
 last one) is padded with repeats of its last index whose results are dropped, so nothing ever
 recompiles. Each lane of the ``vmap`` is the same scalar program (the integrator lets every lane
 choose its own step lengths, no lane waits for another), so the result of realisation ``i`` does
@@ -28,8 +28,8 @@ shard (dispatched asynchronously, so the devices run at once), with the model an
 replicated on every device, and the shards are concatenated in mesh order. Letting the SPMD
 partitioner split one program over the mesh (a sharded ``jit`` or ``shard_map``) was tried and
 changes the last bits: the partitioned program fuses the initial-state arithmetic differently
-(measured 1–2 ulp of ``y0`` on 2 CPU devices). A chunk has at least two lanes per device
-(:data:`MIN_LANES_PER_DEVICE`).
+(measured 1–2 ulp of ``y0`` on 2 CPU devices). The lanes per device are padded to a multiple of
+:data:`LANE_MULTIPLE`, so that no lane falls into the scalar tail of a vectorised loop.
 
 Memory. Without a given ``chunk_size``, the chunk size is ``memory_budget_bytes`` (per device)
 over :data:`BYTES_PER_REALISATION`, capped by ``max_chunk_size`` (so that checkpoints and the
@@ -75,6 +75,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from tqdm import tqdm
 
+from aerostab import compilation
 from aerostab.dynamics import STATE_SIZE, AttitudeModel, initial_state
 from aerostab.montecarlo.dispersions import TipOff, realisation_key, sample_batch
 from aerostab.precision import require_x64
@@ -217,7 +218,7 @@ def _simulate_chunk(model, tip_off, seed, indices, horizon_s, integrator):
 #: The one compiled chunk function: values (model parameters, seed, indices) are traced, the
 #: lane count, horizon and integrator are static — one trace serves every chunk (and XLA builds
 #: one executable of it per device).
-_simulate_chunk_jit = eqx.filter_jit(_simulate_chunk)
+_simulate_chunk_jit = compilation.filter_jit(_simulate_chunk)
 
 
 # --------------------------------------------------------------------------------------------
@@ -253,14 +254,18 @@ def realisation_mesh(devices: Sequence | None = None) -> Mesh:
     return Mesh(np.asarray(devices, dtype=object), (REALISATION_AXIS,))
 
 
-#: Lanes per device at least: XLA compiles a one-lane vmap as scalar code whose rounding differs
-#: from the vectorised code of wider batches (measured: 1 ulp of the final state).
-MIN_LANES_PER_DEVICE = 2
+#: Lanes per device are a multiple of this: XLA's CPU loops run the lanes that do not fill a
+#: vector register (up to 8 float64 with AVX-512) as scalar code, whose rounding differs from the
+#: vector code's (measured: 1 ulp of the final state, e.g. for the 9th lane of a 9-lane batch).
+#: With whole registers only, every lane runs the same instructions wherever it sits.
+LANE_MULTIPLE = 8
 
 
 def _lanes(chunk_size: int, n_devices: int) -> int:
-    """Lanes of the compiled batch: ``chunk_size`` rounded up to a multiple of the device count."""
-    return max(MIN_LANES_PER_DEVICE, -(-chunk_size // n_devices)) * n_devices
+    """Lanes of the compiled batch: per device ``chunk_size / n_devices`` rounded up to a multiple of
+    :data:`LANE_MULTIPLE` (the padding lanes repeat a realisation and are dropped)."""
+    per_device = -(-chunk_size // n_devices)
+    return -(-per_device // LANE_MULTIPLE) * LANE_MULTIPLE * n_devices
 
 
 def _replicate(model, tip_off, seed, mesh: Mesh) -> dict:
@@ -352,6 +357,10 @@ SCHEDULE_WINDOW = 2**20
 SCHEDULE = "by-tip-off-rate/1"
 
 
+#: Realisations per call of the schedule's sampler (one compiled shape for every run).
+_SAMPLE_BLOCK = 4096
+
+
 @eqx.filter_jit
 def _tip_off_rate_magnitudes(tip_off, seed, indices):
     return jnp.linalg.norm(sample_batch(tip_off, seed, indices)[2], axis=-1)
@@ -372,13 +381,18 @@ def schedule(tip_off: TipOff, seed: int, n_realisations: int, chunk_size: int) -
     """
     n, chunk = int(n_realisations), int(chunk_size)
     window = min(max(chunk, SCHEDULE_WINDOW // chunk * chunk), -(-n // chunk) * chunk)
+    rates = np.empty(n)
+    seed_array = np.asarray(seed, dtype=np.int64)
+    for start in range(0, n, _SAMPLE_BLOCK):
+        # blocks of one fixed size (the last one padded): the sampler compiles once per process
+        # (and tip-off law), whatever n and the chunk size
+        block = np.arange(start, start + _SAMPLE_BLOCK, dtype=np.int64)
+        stop = min(start + _SAMPLE_BLOCK, n)
+        rates[start:stop] = np.asarray(_tip_off_rate_magnitudes(tip_off, seed_array, block))[: stop - start]
     order = np.empty(n, dtype=np.int64)
     for start in range(0, n, window):
-        # fixed-size batches (the last one padded) so the sampler compiles once per run
         stop = min(start + window, n)
-        padded = np.arange(start, start + window, dtype=np.int64)
-        rates = np.asarray(_tip_off_rate_magnitudes(tip_off, np.asarray(seed, dtype=np.int64), padded))[: stop - start]
-        order[start:stop] = start + np.argsort(rates, kind="stable")
+        order[start:stop] = start + np.argsort(rates[start:stop], kind="stable")
     return order
 
 

@@ -74,7 +74,7 @@ def test_reference_run_is_sane(reference):
     assert len(np.unique(reference.initial_rates_rad_s[:, 0])) == N  # every realisation its own draw
 
 
-@pytest.mark.parametrize("chunk_size", [4, 7])
+@pytest.mark.parametrize("chunk_size", [4, 7, 9, 13])
 def test_same_bits_whatever_the_chunk_size(reference, chunk_size):
     result = run(chunk_size=chunk_size)
     assert len(result.computed_chunks) == -(-N // chunk_size)

@@ -63,6 +63,7 @@ import jax.numpy as jnp
 import numpy as np
 from tqdm import tqdm
 
+from aerostab import compilation
 from aerostab.control import metrics
 from aerostab.control.bdot import DEFAULT_COIL_AREA_M2, DEFAULT_CURRENT_LIMIT_A, MIN_DELAY_S
 from aerostab.control.magnetometer import (
@@ -77,6 +78,7 @@ from aerostab.detumbling import DEFAULT_DETUMBLING_MAX_STEP_S, DetumblingSteps, 
 from aerostab.dynamics import STATE_SIZE, initial_state
 from aerostab.montecarlo.dispersions import realisation_keys, sample_batch
 from aerostab.montecarlo.ensemble import (
+    LANE_MULTIPLE,
     CheckpointMismatchError,
     chunk_path,
     finished_chunks,
@@ -564,7 +566,7 @@ def _simulate_lanes(model, y0s, keys, horizon_s, cyclogram, magnetometer, contro
 
 
 #: One compiled function per static structure (cyclogram sample count, horizon, lanes per chunk).
-_SIMULATE_LANES = eqx.filter_jit(_simulate_lanes)
+_SIMULATE_LANES = compilation.filter_jit(_simulate_lanes)
 
 
 @eqx.filter_jit
@@ -753,7 +755,9 @@ def _prepare_group(cases, members, position: int, context, kind_name: str) -> _G
 def _compute_chunk(group: _Group, start: int, stop: int) -> dict:
     """The records of lanes ``start … stop − 1`` of a group (what a chunk file holds)."""
     lanes = np.arange(start, stop)
-    padded = np.concatenate([lanes, np.full(group.chunk - lanes.size, lanes[-1])])
+    # whole vector registers, as in the ensemble: no lane runs in a loop's scalar tail
+    width = -(-group.chunk // LANE_MULTIPLE) * LANE_MULTIPLE
+    padded = np.concatenate([lanes, np.full(width - lanes.size, lanes[-1])])
     part = _run_chunk(
         group.model,
         group.y0_all[padded],

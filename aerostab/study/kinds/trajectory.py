@@ -21,6 +21,7 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
+from aerostab import compilation
 from aerostab.dynamics import angle_of_attack_and_spin
 from aerostab.simulate import interpolate_history, simulate
 from aerostab.study.build import build_integrator, build_model, initial_state_vector
@@ -28,7 +29,7 @@ from aerostab.study.errors import format_value
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 
 #: The only jitted simulation of this kind (reused across cases and studies of a process).
-_SIMULATE = eqx.filter_jit(simulate)
+_SIMULATE = compilation.filter_jit(simulate)
 _ALPHA_AND_SPIN = eqx.filter_jit(eqx.filter_vmap(angle_of_attack_and_spin, in_axes=(None, 0)))
 
 #: Keeping every step costs ~0.2 kB per step (state, rate, time); beyond this, use another kind.
