@@ -246,6 +246,13 @@ import numpy as np
 import montecarlo as M
 from aerostab.montecarlo import ensemble
 from aerostab.simulate import Integrator
+def peak_rss_bytes():
+    # VmHWM: the high-water mark of this program's own memory. (ru_maxrss is kept across the
+    # fork and exec that started it, so it reports at least the parent's size at the fork.)
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) * 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 model = M.baselines._aerostab_model()
 t0 = time.perf_counter()
 result = ensemble.run_ensemble(model, M.tip_off(), 1, {n}, {horizon}, Integrator({h}, method={method!r}),
@@ -253,7 +260,7 @@ result = ensemble.run_ensemble(model, M.tip_off(), 1, {n}, {horizon}, Integrator
 seconds = time.perf_counter() - t0
 print(json.dumps(dict(n={n}, horizon_s={horizon}, seconds=seconds, failed=int(result.n_failed),
       chunk_size=int(max(b - a for a, b in result.computed_chunks)),
-      peak_rss_bytes=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)))
+      peak_rss_bytes=peak_rss_bytes())))
 """
 
 
