@@ -12,17 +12,17 @@
 # sampled at 20 Hz here (assumed; the default 100 Hz costs five times the run time) -- one noise draw
 # per case (seed 1).
 # The grid: dt_measure in {0.5, 1, 3} s x dt_control in {0.5, 1, 2, 5} s, at 10, 20, ..., 90 deg/s
-# (108 cases, one orbit each). damping_time_s: |omega| below 2 deg/s to the end of the orbit (null if
-# not within the orbit); the recommended cyclogram per rate is the fastest case that never spins up
+# (108 cases, four orbits each: from 90 deg/s damping takes about 3.8 orbits). damping_time_s: |omega|
+# below 2 deg/s to the end of the horizon (null if not within it); the recommended cyclogram per rate is the fastest case that never spins up
 # (damping_table.md, summary.json "recommended").
 #
-# Run:  aerostab run studies/bdot_damping_table.yaml        (about 10 min on a 2-core CPU: 12 compilations)
+# Run:  aerostab run studies/bdot_damping_table.yaml        (about 8 min on a 2-core CPU: 12 compilations)
 # A quick look:  aerostab run studies/bdot_damping_table.yaml --set sweep.initial.rates.magnitude_deg_s=[10,90]
 name: bdot-damping-table
 kind: bdot
 description: >
   Damping time of B-dot detumbling, SamSat-QB50 at 400 km, IGRF, 10 ... 90 deg/s about body z,
-  dt_measure x dt_control grid, one orbit per case.
+  dt_measure x dt_control grid, four orbits per case.
 spacecraft:
   preset: samsat-qb50
 orbit:
@@ -58,8 +58,8 @@ magnetometer:
   range_uT: 4800
   sample_interval_s: 0.05
 simulation:
-  horizon_s: 5400
-  output_step_s: 150             # 108 time series: keeps detumbling.csv small (< 1 MB)
+  horizon_s: 21600
+  output_step_s: 300             # 108 time series: keeps detumbling.csv about 1 MB
 montecarlo:
   realisations: 1
   seed: 1

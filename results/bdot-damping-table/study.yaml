@@ -4,7 +4,7 @@
 name: bdot-damping-table
 kind: bdot
 description: |
-  Damping time of B-dot detumbling, SamSat-QB50 at 400 km, IGRF, 10 ... 90 deg/s about body z, dt_measure x dt_control grid, one orbit per case.
+  Damping time of B-dot detumbling, SamSat-QB50 at 400 km, IGRF, 10 ... 90 deg/s about body z, dt_measure x dt_control grid, four orbits per case.
 spacecraft:
   preset: samsat-qb50
   size_m: [0.3, 0.1, 0.1]
@@ -76,9 +76,9 @@ rods:
   remanence_T: null
   saturation_T: null
 simulation:
-  horizon_s: 5400.0
+  horizon_s: 21600.0
   max_step_s: 0.05
-  output_step_s: 150.0
+  output_step_s: 300.0
 montecarlo:
   realisations: 1
   seed: 1

@@ -45,9 +45,9 @@ control:
   mode: bdot
   bdot:
     gain: 20000.0
-    dt_measure_s: 0.5
+    dt_measure_s: 1.0
     dt_compute_s: 0.1
-    dt_control_s: 0.5
+    dt_control_s: 2.0
     dt_delay_s: 0.25
     max_current_A: 0.2
     coil_area_m2: 0.5
