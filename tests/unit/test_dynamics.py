@@ -204,10 +204,14 @@ def test_rhs_torques_see_the_rotation_of_a_non_unit_quaternion():
     y = random_state(model)
     scaled = y.copy()
     scaled[0:4] *= 1.0 + 1e-3
+    expected = np.asarray(rhs_jit(model, 0.0, jnp.asarray(y)))[4:7]
+    # a component near zero would make a pure rtol compare round-off with round-off: scale the
+    # tolerance by the largest component (the raw quaternion would be off by about 1e-3 of it)
     np.testing.assert_allclose(
         np.asarray(rhs_jit(model, 0.0, jnp.asarray(scaled)))[4:7],
-        np.asarray(rhs_jit(model, 0.0, jnp.asarray(y)))[4:7],
+        expected,
         rtol=1e-10,
+        atol=1e-10 * np.max(np.abs(expected)),
     )
 
 
