@@ -26,6 +26,7 @@ One run measures, on the same machine and in the same process:
 
     python benchmarks/montecarlo.py            # writes benchmarks/results/montecarlo.{json,md}
     python benchmarks/montecarlo.py --quick    # smaller counts, a few minutes
+    NPROC=1 python benchmarks/montecarlo.py    # XLA's CPU thread pool limited to one thread
 
 On a machine with a GPU the engine rows run there (same code), and a 10⁶-realisation run is timed.
 """
@@ -283,7 +284,8 @@ def _seconds(value):
 def markdown(report):
     meta = report["meta"]
     lines = [
-        f"Monte Carlo benchmark, {meta['date']}, {meta['machine']} (JAX {meta['jax']}, engine on {meta['devices']}; "
+        f"Monte Carlo benchmark, {meta['date']}, {meta['machine']} (JAX {meta['jax']}, engine on {meta['devices']}, "
+        f"XLA CPU threads {meta.get('xla_cpu_threads', 'default')}; "
         f"numba {meta['numba']}, heyoka {meta['heyoka']}).",
         f"Problem: {meta['problem']}. α_max errors: max over {meta['n_reference']} realisations against SciPy "
         "DOP853 rtol 1e-12 between face crossings.",
@@ -441,6 +443,8 @@ def main():
             numba=numba.__version__,
             heyoka=heyoka.__version__,
             devices=", ".join(str(d) for d in jax.local_devices()),
+            # XLA's CPU thread pool: NPROC, read when JAX's CPU client starts (docs/integrator.md)
+            xla_cpu_threads=os.environ.get("NPROC", "default"),
             aerostab=aerostab.__version__,
             problem=(
                 "samsat-qb50, 330 km, fixed GOST density, atmosphere at rest, α0 = 15°, normal tip-off "
