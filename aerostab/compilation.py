@@ -3,9 +3,11 @@
 On the CPU, XLA asks LLVM for 256-bit vectors by default, so an AVX-512 core runs the loops
 of a ``vmap``ped integrator four lanes at a time instead of eight. ``xla_cpu_prefer_vector_width
 = 512`` lets it use the full registers: measured on the Monte Carlo benchmark problem (RK4 that
-lands on face crossings, h = 3.5 s, 2048 lanes, a 2-core AVX-512 Xeon) 800–890 → 1100–1120
-realisation-orbits per CPU-second, with bit-identical results (no fast-math: LLVM does not
-reassociate or contract floating-point operations when it vectorises). On CPUs without AVX-512
+lands on face crossings, h = 3.5 s, ``run_ensemble`` of 16384 realisations, a 2-core AVX-512
+Xeon VM, quiet) 1105 → 1590 realisation-orbits/s wall, 847 → 1290 per CPU-second. Lanes that
+fill whole registers give the same bits at either width (no fast-math: LLVM does not reassociate
+or contract floating-point operations when it vectorises); lanes in a loop's scalar tail do not,
+hence :func:`aerostab.montecarlo.ensemble.whole_vector_lanes`. On CPUs without AVX-512
 LLVM falls back to the widest vectors they have. Other backends get no options.
 """
 

@@ -261,11 +261,15 @@ def realisation_mesh(devices: Sequence | None = None) -> Mesh:
 LANE_MULTIPLE = 8
 
 
+def whole_vector_lanes(lanes: int) -> int:
+    """``lanes`` rounded up to a multiple of :data:`LANE_MULTIPLE`: the batch width to compile for
+    one device (the padding lanes repeat a realisation and are dropped)."""
+    return -(-int(lanes) // LANE_MULTIPLE) * LANE_MULTIPLE
+
+
 def _lanes(chunk_size: int, n_devices: int) -> int:
-    """Lanes of the compiled batch: per device ``chunk_size / n_devices`` rounded up to a multiple of
-    :data:`LANE_MULTIPLE` (the padding lanes repeat a realisation and are dropped)."""
-    per_device = -(-chunk_size // n_devices)
-    return -(-per_device // LANE_MULTIPLE) * LANE_MULTIPLE * n_devices
+    """Lanes of the compiled batch: :func:`whole_vector_lanes` of each device's share of the chunk."""
+    return whole_vector_lanes(-(-chunk_size // n_devices)) * n_devices
 
 
 def _replicate(model, tip_off, seed, mesh: Mesh) -> dict:

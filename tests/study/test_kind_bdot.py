@@ -163,7 +163,8 @@ def test_monte_carlo_over_random_directions(tmp_path):
     study["montecarlo"]["chunk_size"] = 4
     again = aerostab.run_study(study, out=tmp_path / "again")
     np.testing.assert_array_equal(again.arrays["initial_rates_deg_s"], result.arrays["initial_rates_deg_s"])
-    np.testing.assert_allclose(again.arrays["final_rate_deg_s"], result.arrays["final_rate_deg_s"], rtol=1e-12)
+    # both chunk sizes compile to 8 lanes (montecarlo.ensemble.whole_vector_lanes): the same bits
+    np.testing.assert_array_equal(again.arrays["final_rate_deg_s"], result.arrays["final_rate_deg_s"])
     assert (tmp_path / "out" / "damping_time_distribution.png").exists()
 
 

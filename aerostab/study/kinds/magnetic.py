@@ -78,7 +78,6 @@ from aerostab.detumbling import DEFAULT_DETUMBLING_MAX_STEP_S, DetumblingSteps, 
 from aerostab.dynamics import STATE_SIZE, initial_state
 from aerostab.montecarlo.dispersions import realisation_keys, sample_batch
 from aerostab.montecarlo.ensemble import (
-    LANE_MULTIPLE,
     CheckpointMismatchError,
     chunk_path,
     finished_chunks,
@@ -86,6 +85,7 @@ from aerostab.montecarlo.ensemble import (
     model_fingerprint,
     prepare_checkpoints,
     save_chunk,
+    whole_vector_lanes,
 )
 from aerostab.study.build import (
     build_controller,
@@ -755,8 +755,7 @@ def _prepare_group(cases, members, position: int, context, kind_name: str) -> _G
 def _compute_chunk(group: _Group, start: int, stop: int) -> dict:
     """The records of lanes ``start … stop − 1`` of a group (what a chunk file holds)."""
     lanes = np.arange(start, stop)
-    # whole vector registers, as in the ensemble: no lane runs in a loop's scalar tail
-    width = -(-group.chunk // LANE_MULTIPLE) * LANE_MULTIPLE
+    width = whole_vector_lanes(group.chunk)  # as in the ensemble: no lane in a loop's scalar tail
     padded = np.concatenate([lanes, np.full(width - lanes.size, lanes[-1])])
     part = _run_chunk(
         group.model,
