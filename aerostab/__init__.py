@@ -1,9 +1,12 @@
 """aerostab: attitude dynamics, Monte Carlo and design of aerodynamically stabilised CubeSats.
 
 The public API is re-exported here. Importing aerostab never changes ``jax.config``;
-call :func:`aerostab.enable_x64` (the CLI and the tests do) before building models.
+call :func:`aerostab.enable_x64` (the CLI and the tests do) before building models, and
+:func:`aerostab.configure_cpu_backend` before the first JAX operation to run the Monte Carlo on
+every CPU core as the CLI does.
 """
 
+from aerostab.compilation import configure_cpu_backend
 from aerostab.control import BdotController, Cyclogram, Magnetometer, damping_time_s, spun_up
 from aerostab.detumbling import DetumblingResult, DetumblingSteps, simulate_detumbling
 from aerostab.dynamics import (
@@ -40,6 +43,7 @@ from aerostab.torques import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "configure_cpu_backend",
     "IGRF",
     "PRESETS",
     "AbstractTorque",

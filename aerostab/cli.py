@@ -5,8 +5,10 @@ Exit status: 0 done; 2 the study file or an option is wrong (every problem on st
 failure (a short message; ``--traceback`` shows the Python traceback); 130 interrupted
 (Ctrl-C), 143 terminated (SIGTERM) — in both cases the partial results folder is removed.
 
-First thing, the CLI turns on 64-bit floats and JAX's persistent compilation cache, so that
-running a study again does not pay its compile time again. The cache directory is
+First thing, the CLI turns on 64-bit floats, XLA's multi-output fusion and one CPU device per
+core (:func:`aerostab.compilation.configure_cpu_backend`; a device count or ``XLA_FLAGS`` set by
+the caller is kept), and JAX's persistent compilation cache, so that running a study again does
+not pay its compile time again. The cache directory is
 ``$AEROSTAB_JAX_CACHE_DIR`` (default ``~/.cache/aerostab/jax``; set it to an empty string to
 turn the cache off); a cache that the calling process already configured is left alone.
 """
@@ -23,10 +25,17 @@ CACHE_ENV = "AEROSTAB_JAX_CACHE_DIR"
 
 
 def configure_jax() -> None:
-    """64-bit floats and the persistent compilation cache (before any array exists)."""
+    """64-bit floats, the CPU backend's settings and the persistent compilation cache (before any array exists).
+
+    The CPU settings (:func:`aerostab.compilation.configure_cpu_backend`): XLA's multi-output
+    fusion, and one CPU device per core, over which the Monte Carlo ensemble shards its chunks.
+    """
     import jax
 
+    from aerostab.compilation import configure_cpu_backend
+
     enable_x64()
+    configure_cpu_backend()
     if jax.config.jax_compilation_cache_dir is not None:
         return
     cache_dir = os.environ.get(CACHE_ENV, os.path.join(os.path.expanduser("~"), ".cache", "aerostab", "jax"))

@@ -252,6 +252,8 @@ def provenance(
         "jax_backend": jax.default_backend(),
         "jax_devices": devices,
         "jax_enable_x64": bool(jax.config.jax_enable_x64),
+        # XLA's fusion settings change results by round-off (aerostab.compilation)
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
         "seeds": seeds,
         "start_time_utc": start_time_utc.astimezone(datetime.UTC).isoformat(timespec="seconds"),
         "wall_time_s": wall_time_s,

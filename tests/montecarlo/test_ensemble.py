@@ -208,6 +208,8 @@ def test_chunk_size_from_memory_budget():
 TWO_DEVICE_SCRIPT = """
 import sys
 import numpy as np
+from aerostab.compilation import configure_cpu_backend
+configure_cpu_backend(2)  # as the CLI does on a 2-core machine (the fusion flag is inherited)
 import jax
 sys.path.insert(0, {here!r})
 import test_ensemble as t
@@ -224,7 +226,8 @@ def test_same_bits_on_two_devices(reference, tmp_path):
     reference_file = tmp_path / "one_device.npz"
     np.savez(reference_file, **reference.arrays())
     script = TWO_DEVICE_SCRIPT.format(here=str(Path(__file__).parent), reference=str(reference_file))
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_ENABLE_X64="1")
+    env = dict(os.environ, JAX_ENABLE_X64="1")
+    env.pop("JAX_NUM_CPU_DEVICES", None)
     cache_dir = jax.config.jax_compilation_cache_dir
     if cache_dir:
         env.update(JAX_COMPILATION_CACHE_DIR=cache_dir, JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS="0.5")

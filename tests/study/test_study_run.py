@@ -75,6 +75,7 @@ def test_run_study_several_cases(base_study, tmp_path, compile_once):
     provenance = json.loads((run.out_dir / "provenance.json").read_text())
     assert provenance["aerostab_version"] == aerostab.__version__
     assert provenance["jax_enable_x64"] is True and provenance["jax_devices"]
+    assert "xla_cpu_use_multi_output_fusion" in provenance["xla_flags"]  # configured as the CLI does
     assert provenance["seeds"] == {"330 km": 1, "380 km": 1}
     assert set(provenance["versions"]) >= {"jax", "jaxlib", "equinox", "numpy"}
     for key in ("git", "python", "platform", "wall_time_s", "command_line", "start_time_utc"):
