@@ -12,24 +12,34 @@ Realisation ``i`` of a study with ``seed`` is a pure function of ``(seed, i)``:
 
 Chunking. The realisations ``0 … n−1`` are put in the order of :func:`schedule` (sorted by
 tip-off rate, so that a chunk holds lanes of similar work) and cut into chunks of
-``chunk_size``; one compiled function (``eqx.filter_jit`` of a ``vmap``) runs every chunk. Its
-batch has a fixed number of
-lanes (the chunk size rounded up to whole vector registers on every device), and a short chunk (the
+``chunk_size``; the same two compiled programs (below) run every chunk. Their batch has a fixed
+number of lanes (the chunk size rounded up to whole vector registers on every device), and a short chunk (the
 last one) is padded with repeats of its last index whose results are dropped, so nothing ever
 recompiles. Each lane of the ``vmap`` is the same scalar program (the integrator lets every lane
 choose its own step lengths, no lane waits for another), so the result of realisation ``i`` does
 not depend on the chunk it is in, on the chunk size or on the device count — bit for bit, which
 the tests check for several chunk sizes and for 1 and 2 devices.
 
-Sharding. The padded indices of a chunk are laid out over a 1-D :class:`jax.sharding.Mesh` of
-:func:`jax.local_devices` (axis ``"realisations"``, ``NamedSharding(mesh,
-PartitionSpec("realisations"))``); each device runs the same *single-device* program on its
-shard (dispatched asynchronously, so the devices run at once), with the model and dispersion
-replicated on every device, and the shards are concatenated in mesh order. Letting the SPMD
-partitioner split one program over the mesh (a sharded ``jit`` or ``shard_map``) was tried and
-changes the last bits: the partitioned program fuses the initial-state arithmetic differently
-(measured 1–2 ulp of ``y0`` on 2 CPU devices). The lanes per device are padded to a multiple of
-:data:`LANE_MULTIPLE`, so that no lane falls into the scalar tail of a vectorised loop.
+Sharding. A chunk runs as two programs over a 1-D :class:`jax.sharding.Mesh` of
+:func:`jax.local_devices` (axis ``"realisations"``), each traced and compiled once:
+
+1. the initial states are drawn on the mesh's first device (:func:`_draw_initial_states`, a small
+   single-device program);
+2. the padded states are laid out with ``NamedSharding(mesh, PartitionSpec("realisations"))`` and
+   integrated by one ``shard_map`` program (:func:`_integrate_sharded`): every device steps its
+   own lanes in its own loop, with the model replicated and no communication.
+
+Why two. The integration is elementwise per lane and gives the same bits in any chunk and on 1 or
+N devices. The draw does not: inside a partitioned program XLA groups its arithmetic (the norm of
+the orbital frame's axes, a cross product) into other loops, and where LLVM contracts a multiply
+and an add into one FMA depends on that grouping (measured: 1 ulp of ``y0`` on 2 CPU devices).
+Drawn by one single-device program, the states are the same whatever the mesh. Measured on the
+2-core VM (2 CPU devices, the benchmark problem): the first chunk took 3.6 s (tracing and
+compiling both programs) where a single-device program per device, called from a thread per
+device, took 9.4 s (two compilations), and the chunks ran 25 % faster.
+On the CPU, :func:`aerostab.compilation.configure_cpu_backend` makes one device per core (the CLI
+calls it), which is how the ensemble uses every core. The lanes per device are padded to a
+multiple of :data:`LANE_MULTIPLE`, so that no lane falls into the scalar tail of a vectorised loop.
 
 Memory. Without a given ``chunk_size``, the chunk size is ``memory_budget_bytes`` (per device)
 over :data:`BYTES_PER_REALISATION`, capped by ``max_chunk_size`` (so that checkpoints and the
@@ -67,6 +77,7 @@ import time
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -180,8 +191,8 @@ class EnsembleResult:
 # The compiled chunk
 
 
-def _simulate_chunk(model, tip_off, seed, indices, horizon_s, integrator):
-    """Results of realisations ``indices`` (one device's lanes): a dict of arrays."""
+def _draw_initial_states(model, tip_off, seed, indices):
+    """``(y0, rates, α0, plane angle)`` of realisations ``indices``: one program on one device."""
     rates_frame = tip_off.rates.frame
 
     def draw(index):
@@ -194,8 +205,11 @@ def _simulate_chunk(model, tip_off, seed, indices, horizon_s, integrator):
     # matrices, which under vmap become one GEMM over all lanes whose rounding depends on the
     # lane count and position (measured: 1 ulp), so results would depend on the chunk size. The
     # integration itself is elementwise (aerostab.components) and gives the same bits in every lane.
-    y0, rates, alpha0, plane_angle = jax.lax.map(draw, indices)
+    return jax.lax.map(draw, indices)
 
+
+def _integrate(model, y0, horizon_s, integrator):
+    """Running reductions of the motions from the initial states ``y0`` (lanes, 9): a dict of arrays."""
     # no gradients flow through an ensemble: step until the horizon without a fixed step budget,
     # so that no lane ever runs out of steps for its face crossings (Integrator.until_horizon)
     stepping = dataclasses.replace(integrator, until_horizon=True)
@@ -211,14 +225,36 @@ def _simulate_chunk(model, tip_off, seed, indices, horizon_s, integrator):
             unlocated_crossings=result.unlocated_crossings,
         )
 
-    outputs = jax.vmap(one)(y0)
+    return jax.vmap(one)(y0)
+
+
+def _simulate_chunk(model, tip_off, seed, indices, horizon_s, integrator):
+    """Results of realisations ``indices`` on one device, in one program: a dict of arrays (what
+    :func:`_run_lanes` computes in two programs; kept for cost analyses of a whole chunk)."""
+    y0, rates, alpha0, plane_angle = _draw_initial_states(model, tip_off, seed, indices)
+    outputs = _integrate(model, y0, horizon_s, integrator)
     return dict(outputs, initial_rates_rad_s=rates, alpha0_rad=alpha0, plane_angle_rad=plane_angle)
 
 
-#: The one compiled chunk function: values (model parameters, seed, indices) are traced, the
-#: lane count, horizon and integrator are static — one trace serves every chunk (and XLA builds
-#: one executable of it per device).
-_simulate_chunk_jit = compilation.filter_jit(_simulate_chunk)
+def _integrate_sharded(mesh, model, y0, horizon_s, integrator):
+    """:func:`_integrate` with the lanes sharded over ``mesh`` (``shard_map``: each device integrates
+    its own lanes in its own loop, no communication; the model is replicated)."""
+    dynamic, static = eqx.partition(model, eqx.is_array)
+
+    def local(dynamic, y0):
+        return _integrate(eqx.combine(dynamic, static), y0, horizon_s, integrator)
+
+    lanes = PartitionSpec(REALISATION_AXIS)
+    return jax.shard_map(local, mesh=mesh, in_specs=(PartitionSpec(), lanes), out_specs=lanes, check_vma=False)(
+        dynamic, y0
+    )
+
+
+#: The two compiled programs of a chunk: values (model parameters, seed, indices, states) are
+#: traced; the lane count, mesh, horizon and integrator are static — one trace and one
+#: compilation of each serve every chunk.
+_draw_initial_states_jit = compilation.filter_jit(_draw_initial_states)
+_integrate_sharded_jit = compilation.filter_jit(_integrate_sharded)
 
 
 # --------------------------------------------------------------------------------------------
@@ -272,31 +308,45 @@ def _lanes(chunk_size: int, n_devices: int) -> int:
     return whole_vector_lanes(-(-chunk_size // n_devices)) * n_devices
 
 
-def _replicate(model, tip_off, seed, mesh: Mesh) -> dict:
-    """Device → ``(model, tip_off, seed)`` with the arrays placed on that device (static parts untouched)."""
-    dynamic, static = eqx.partition((model, tip_off, np.asarray(seed, dtype=np.int64)), eqx.is_array)
-    return {device: eqx.combine(jax.device_put(dynamic, device), static) for device in mesh.devices.flat}
+class _Placed(NamedTuple):
+    """The inputs of a run placed once: the draw's on the mesh's first device, the model for the
+    integration replicated over the mesh (static parts untouched)."""
+
+    draw: tuple
+    model: AttitudeModel
+    mesh: Mesh
 
 
-def _run_lanes(replicas: dict, indices: np.ndarray, lanes: int, mesh, horizon_s, integrator):
-    """One chunk: ``indices`` padded to ``lanes``, split over the devices; numpy results, padding dropped.
+def _place(model, tip_off, seed, mesh: Mesh) -> _Placed:
+    first = mesh.devices.flat[0]
+    draw_inputs = (model, tip_off, np.asarray(seed, dtype=np.int64))
+    dynamic, static = eqx.partition(draw_inputs, eqx.is_array)
+    model_dynamic, model_static = eqx.partition(model, eqx.is_array)
+    replicated = jax.device_put(model_dynamic, NamedSharding(mesh, PartitionSpec()))
+    return _Placed(
+        draw=eqx.combine(jax.device_put(dynamic, first), static),
+        model=eqx.combine(replicated, model_static),
+        mesh=mesh,
+    )
 
-    The padded indices are laid out with ``NamedSharding(mesh, PartitionSpec("realisations"))``;
-    each device runs the same single-device program on its shard (dispatched asynchronously, so
-    the devices work at once) and the shards are put back together in mesh order.
+
+def _run_lanes(placed: _Placed, indices: np.ndarray, lanes: int, horizon_s, integrator):
+    """One chunk: ``indices`` padded to ``lanes``; numpy results, padding dropped.
+
+    Two programs, each compiled once: the initial states are drawn on the mesh's first device
+    (:func:`_draw_initial_states`), then laid out with ``NamedSharding(mesh,
+    PartitionSpec("realisations"))`` and integrated by one ``shard_map`` program in which every
+    device steps its own lanes (:func:`_integrate_sharded`).
     """
     count = len(indices)
     padded = np.concatenate([indices, np.full(lanes - count, indices[-1], dtype=indices.dtype)])
-    sharded = jax.device_put(padded, NamedSharding(mesh, PartitionSpec(REALISATION_AXIS)))
-    shards = sorted(sharded.addressable_shards, key=lambda shard: shard.index[0].start or 0)
-    outputs = []
-    for shard in shards:
-        model, tip_off, seed_array = replicas[shard.device]
-        outputs.append(_simulate_chunk_jit(model, tip_off, seed_array, shard.data, float(horizon_s), integrator))
-    return {
-        name: np.concatenate([np.asarray(out[name]) for out in outputs])[:count].astype(dtype)
-        for name, (_, dtype) in FIELDS.items()
-    }
+    model, tip_off, seed = placed.draw
+    first = placed.mesh.devices.flat[0]
+    y0, rates, alpha0, plane_angle = _draw_initial_states_jit(model, tip_off, seed, jax.device_put(padded, first))
+    y0 = jax.device_put(y0, NamedSharding(placed.mesh, PartitionSpec(REALISATION_AXIS)))
+    outputs = _integrate_sharded_jit(placed.mesh, placed.model, y0, float(horizon_s), integrator)
+    outputs = dict(outputs, initial_rates_rad_s=rates, alpha0_rad=alpha0, plane_angle_rad=plane_angle)
+    return {name: np.asarray(outputs[name])[:count].astype(dtype) for name, (_, dtype) in FIELDS.items()}
 
 
 def _allocate(n: int) -> dict[str, np.ndarray]:
@@ -340,10 +390,10 @@ def run_realisations(
     n_devices = mesh.devices.size
     chunk = choose_chunk_size(max(len(indices), 2 * n_devices), n_devices) if chunk_size is None else int(chunk_size)
     lanes = _lanes(chunk, n_devices)
-    replicas = _replicate(model, tip_off, seed, mesh)
+    placed = _place(model, tip_off, seed, mesh)
     out = _allocate(len(indices))
     for start in range(0, len(indices), chunk):
-        part = _run_lanes(replicas, indices[start : start + chunk], lanes, mesh, horizon_s, integrator)
+        part = _run_lanes(placed, indices[start : start + chunk], lanes, horizon_s, integrator)
         for name, values in part.items():
             out[name][start : start + len(values)] = values
     return out
@@ -617,7 +667,7 @@ def run_ensemble(
         chunk = chosen or choose_chunk_size(n, n_devices, memory_budget_bytes, max_chunk_size=max_chunk_size)
 
     lanes = _lanes(chunk, n_devices)
-    replicas = _replicate(model, tip_off, seed, mesh)
+    placed = _place(model, tip_off, seed, mesh)
     out = _allocate(n)
     computed, loaded = [], []
     order = schedule(tip_off, seed, n, chunk)
@@ -636,7 +686,7 @@ def run_ensemble(
         bar.set_postfix(failed=n_failed, refresh=False)
         for start, stop in todo:
             indices = order[start:stop]
-            part = _run_lanes(replicas, indices, lanes, mesh, horizon_s, integrator)
+            part = _run_lanes(placed, indices, lanes, horizon_s, integrator)
             if directory is not None:
                 save_chunk(directory, start, stop, indices, part)
             for name, values in part.items():

@@ -82,11 +82,13 @@ def test_same_bits_whatever_the_chunk_size(reference, chunk_size):
 
 
 def test_five_chunks_compile_once(reference, monkeypatch):
-    traced = eqx.debug.assert_max_traces(ensemble._simulate_chunk, max_traces=1)
-    monkeypatch.setattr(ensemble, "_simulate_chunk_jit", eqx.filter_jit(traced))
+    draw = eqx.debug.assert_max_traces(ensemble._draw_initial_states, max_traces=1)
+    integrate = eqx.debug.assert_max_traces(ensemble._integrate_sharded, max_traces=1)
+    monkeypatch.setattr(ensemble, "_draw_initial_states_jit", eqx.filter_jit(draw))
+    monkeypatch.setattr(ensemble, "_integrate_sharded_jit", eqx.filter_jit(integrate))
     result = run(n=18, chunk_size=4)  # 4 + 4 + 4 + 4 + 2 (padded to 4 lanes)
     assert result.computed_chunks == ((0, 4), (4, 8), (8, 12), (12, 16), (16, 18))
-    assert eqx.debug.get_num_traces(traced) == 1
+    assert eqx.debug.get_num_traces(draw) == eqx.debug.get_num_traces(integrate) == 1
     assert_same_bits(result, reference, rows=slice(0, 18))
 
 
