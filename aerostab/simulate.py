@@ -17,9 +17,11 @@ that δ costs O(δ²) = O(h⁴) per crossing, so RK4 (``Integrator.method = "rk4
 stays fourth order overall. Tsitouras 5(4) (``"tsit5"``) needs more: after ``k1`` it evaluates
 ``d²ê/dt²`` (a JVP of dê/dt along k1) and predicts each crossing to second order, the smallest
 positive root of ``ê_i + ė_i τ + ½ ë_i τ²`` (δ = O(h³), cost O(h⁶)); it reaches a given α_max
-error at about 3.4× RK4's step, but each of its steps costs about 6× an RK4 step on the CPU
-(measured: per CPU-second 600 against 1100–1270 realisation-orbits at 1e-4°), so RK4 is the
-faster choice down to about 1e-5° and Tsit5 only for tighter accuracy (see ``docs/integrator.md``).
+error at about 3.4× RK4's step. Which is faster depends on the code generation: with XLA's
+multi-output fusion (:mod:`aerostab.compilation`) Tsit5 at h = 12 s ran 9032 realisation-orbits/s
+against RK4's 6181 at h = 3.5 s for α_max errors ≤ 1e-4°, and RK4 at h = 12 s is the faster at
+1e-2° (19175/s); without that fusion a Tsit5 step cost about 6 RK4 steps and RK4 was the faster
+down to about 1e-5° (see ``docs/integrator.md``).
 
 Each lane of a ``vmap`` chooses its own step lengths; the default fixed-length scan has
 ``ceil(T/h) + extra`` iterations so it can be differentiated in reverse mode, and a budget rule

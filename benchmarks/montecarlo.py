@@ -28,6 +28,9 @@ One run measures, on the same machine and in the same process:
     python benchmarks/montecarlo.py --quick    # smaller counts, a few minutes
     NPROC=1 python benchmarks/montecarlo.py    # XLA's CPU thread pool limited to one thread
 
+The engine runs as ``aerostab run`` does (:func:`aerostab.compilation.configure_cpu_backend`:
+XLA's multi-output fusion, one CPU device per core; ``JAX_NUM_CPU_DEVICES=1`` gives one device).
+
 On a machine with a GPU the engine rows run there (same code), and a 10⁶-realisation run is timed.
 """
 
@@ -45,6 +48,10 @@ from pathlib import Path
 
 import jax
 
+from aerostab.compilation import configure_cpu_backend
+
+# as the CLI does: XLA's multi-output fusion and one CPU device per core (before any JAX operation)
+configure_cpu_backend()
 jax.config.update("jax_enable_x64", True)
 
 import equinox as eqx  # noqa: E402
@@ -241,6 +248,8 @@ def scipy_speed(p, rtol, n):
 _MEMORY_SCRIPT = """
 import json, math, resource, sys, time
 import jax
+from aerostab.compilation import configure_cpu_backend
+configure_cpu_backend()
 jax.config.update("jax_enable_x64", True)
 sys.path.insert(0, {bench!r})
 import numpy as np
@@ -285,7 +294,7 @@ def markdown(report):
     meta = report["meta"]
     lines = [
         f"Monte Carlo benchmark, {meta['date']}, {meta['machine']} (JAX {meta['jax']}, engine on {meta['devices']}, "
-        f"XLA CPU threads {meta.get('xla_cpu_threads', 'default')}; "
+        f"XLA CPU threads {meta.get('xla_cpu_threads', 'default')}, XLA_FLAGS `{meta.get('xla_flags', '')}`; "
         f"numba {meta['numba']}, heyoka {meta['heyoka']}).",
         f"Problem: {meta['problem']}. α_max errors: max over {meta['n_reference']} realisations against SciPy "
         "DOP853 rtol 1e-12 between face crossings.",
@@ -445,6 +454,7 @@ def main():
             devices=", ".join(str(d) for d in jax.local_devices()),
             # XLA's CPU thread pool: NPROC, read when JAX's CPU client starts (docs/integrator.md)
             xla_cpu_threads=os.environ.get("NPROC", "default"),
+            xla_flags=os.environ.get("XLA_FLAGS", ""),
             aerostab=aerostab.__version__,
             problem=(
                 "samsat-qb50, 330 km, fixed GOST density, atmosphere at rest, α0 = 15°, normal tip-off "

@@ -585,8 +585,9 @@ class SimulationSection(Section):
     method: Literal["rk4", "tsit5"] = option(
         "rk4",
         description=(
-            "Runge–Kutta tableau: `rk4` (classic, order 4; the faster down to α_max errors of about 1e-5°) "
-            "or `tsit5` (Tsitouras 5(4), order 5, second-order crossing prediction; for tighter accuracy)."
+            "Runge–Kutta tableau: `rk4` (classic, order 4; the faster for α_max errors of about 1e-2°) "
+            "or `tsit5` (Tsitouras 5(4), order 5, second-order crossing prediction; the faster at 1e-4° "
+            "and below, e.g. h = 12 s for 1e-4°)."
         ),
     )
     step_s: float = option(0.5, gt=0, description="Nominal step h; steps are shortened to land on face crossings.")
