@@ -19,10 +19,16 @@ orbit:
   decay: false
   mu_m3_s2: 398600441800000.0
   earth_radius_km: 6371.0
+  epoch: '2026-01-01'
 environment:
   atmosphere: gost4401-81
   corotation: true
   torques: [aerodynamic, gravity_gradient]
+  magnetic_field: none
+  residual_dipole_A_m2:
+    x: 0.0
+    y: 0.0
+    z: 0.0
 map:
   spacecraft:
     preset: samsat-qb50

@@ -19,10 +19,16 @@ orbit:
   decay: false
   mu_m3_s2: 398600441800000.0
   earth_radius_km: 6371.0
+  epoch: '2026-01-01'
 environment:
   atmosphere: gost4401-81
   corotation: false
   torques: [aerodynamic, gravity_gradient]
+  magnetic_field: none
+  residual_dipole_A_m2:
+    x: 0.0
+    y: 0.0
+    z: 0.0
 initial:
   alpha0_deg: 15.0
   plane_angle_deg: 0.0
@@ -35,6 +41,7 @@ initial:
       z: 2.5
 simulation:
   horizon_s: 1350.0
+  method: rk4
   step_s: 2.0
   output_step_s: 1.0
   locate_face_crossings: true

@@ -16,6 +16,11 @@ environment:
   atmosphere: gost4401-81
   corotation: true
   torques: [aerodynamic, gravity_gradient]
+  magnetic_field: none
+  residual_dipole_A_m2:
+    x: 0.0
+    y: 0.0
+    z: 0.0
 design:
   altitude_km:
     min: 250.0
