@@ -378,9 +378,10 @@ def run_realisations(
 ) -> dict[str, np.ndarray]:
     """Results of the given realisation ``indices`` only (replay), by the ensemble's own program.
 
-    Row ``j`` equals row ``indices[j]`` of :func:`run_ensemble` for the same seed, bit for bit
-    (given the same ``chunk_size``; every chunk size gives the same bits where the lane count
-    is at least 2 per device, see the module notes).
+    Row ``j`` equals row ``indices[j]`` of :func:`run_ensemble` for the same seed, bit for bit,
+    whatever the chunk size or the device count (the lanes fill whole vector registers, see the
+    module notes), within one process configuration (:mod:`aerostab.compilation`: XLA's fusion
+    settings change the last bits).
     """
     _check_inputs(model, tip_off, horizon_s, integrator)
     indices = np.asarray(indices, dtype=np.int64).reshape(-1)
