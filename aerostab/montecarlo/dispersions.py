@@ -204,6 +204,14 @@ class MagnitudeRates(AbstractRateDispersion):
     random: bool = eqx.field(static=True, default=False)
     frame: str = eqx.field(static=True, default="orbital")
 
+    def __check_init__(self):
+        _check_shape_and_sign("MagnitudeRates.magnitude_rad_s", self.magnitude_rad_s, ())
+        axis = concrete_or_none(self.axis_B)
+        if self.random or axis is None:
+            return
+        if axis.shape != (3,) or not np.all(np.isfinite(axis)) or not np.any(axis != 0.0):
+            raise ValueError(f"MagnitudeRates.axis_B must be 3 finite values, not all zero, got {axis}")
+
     def sample(self, key):
         if self.random:
             direction = jax.random.normal(key, (3,))

@@ -120,6 +120,16 @@ def test_magnitude_rates_fixed_axis_is_the_normalised_axis():
     assert TipOff(law, AngleDispersion(0.0)).frame == "inertial"
 
 
+def test_magnitude_rates_reject_a_zero_axis_and_a_bad_magnitude():
+    with pytest.raises(ValueError, match="not all zero"):  # the direction would be 0/0 = NaN
+        MagnitudeRates(jnp.asarray(0.1), jnp.zeros(3))
+    with pytest.raises(ValueError, match="non-negative"):
+        MagnitudeRates(jnp.asarray(-0.1), jnp.asarray([1.0, 0.0, 0.0]))
+    with pytest.raises(ValueError, match="3 finite values"):
+        MagnitudeRates(jnp.asarray(0.1), jnp.asarray([1.0, np.nan, 0.0]))
+    MagnitudeRates(jnp.asarray(0.1), jnp.zeros(3), random=True)  # the axis is not used
+
+
 def test_random_plane_is_uniform_and_independent_of_the_rates():
     three_sigma = np.array([0.5, 2.5, 2.5]) * DEG
     alpha0, plane, omega = _draw(NormalRates(three_sigma), AngleDispersion(15.0 * DEG, "random"))
