@@ -29,6 +29,10 @@ from pathlib import Path
 
 import jax
 
+from aerostab.compilation import configure_cpu_backend
+
+# as the CLI does (XLA's multi-output fusion; the detumbling runs on one device)
+configure_cpu_backend()
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
