@@ -11,8 +11,8 @@ hence :func:`aerostab.montecarlo.ensemble.whole_vector_lanes`. On CPUs without A
 LLVM falls back to the widest vectors they have. Other backends get no options.
 
 Two more settings exist only process-wide, before JAX's backends start, so
-:func:`configure_cpu_backend` sets them (the CLI and the benchmarks call it; importing aerostab
-does not):
+:func:`configure_cpu_backend` sets them (the CLI, the benchmarks and the test set-up call it;
+importing aerostab does not):
 
 - **Multi-output fusion** (``--xla_backend_extra_options=xla_cpu_use_multi_output_fusion`` in
   ``XLA_FLAGS``; off by default in XLA's CPU pipeline, and not settable per compilation). Without
@@ -21,11 +21,11 @@ does not):
   chunk held 6925 fused operations; with it 3279). The same operations, grouped into other
   loops: where LLVM contracts a multiply and an add into one FMA depends on that grouping, so
   results move by round-off (the final state by up to 2e-14 over 600 s of the benchmark case),
-  and every lane of one compiled program still gives the same bits. Measured on the Monte Carlo benchmark problem (16384
-  realisations over a third of an orbit, one XLA thread): 1948 → 2764 realisation-orbits/s at
-  h = 3.5 s, 5321 → 6573/s at h = 12 s.
+  and every lane of one compiled program still gives the same bits. Measured on the Monte Carlo
+  benchmark problem (16384 realisations over a third of an orbit, one XLA thread): 1948 → 2764
+  realisation-orbits/s at h = 3.5 s, 5321 → 6573/s at h = 12 s.
 - **One CPU device per core** (``jax_num_cpu_devices``). On one CPU device XLA splits the larger
-  loops over a thread pool, which on a 2-core VM kept about 1.25 cores busy; with a device per
+  loops over a thread pool, which on a 2-core VM kept 1.2–1.7 cores busy; with a device per
   core the ensemble shards each chunk's lanes over the devices, one loop per device
   (:mod:`aerostab.montecarlo.ensemble`). Same problem, default threads, multi-output fusion on:
   one device 2587 and 6880/s at h = 3.5 and 12 s, two devices 6723 and 17320/s.
@@ -72,6 +72,8 @@ def configure_cpu_backend(cpu_devices: int | None = None) -> int | None:
         the number of CPU devices asked for, or ``None`` when nothing could be changed (the
         backends had started) or the caller had already chosen the device count.
     """
+    if cpu_devices is not None and int(cpu_devices) < 1:
+        raise ValueError(f"cpu_devices must be at least 1, got {cpu_devices}")
     if _backends_started():
         return None
     flags = os.environ.get("XLA_FLAGS", "")
@@ -85,8 +87,6 @@ def configure_cpu_backend(cpu_devices: int | None = None) -> int | None:
     if chosen:
         return None
     count = usable_cores() if cpu_devices is None else int(cpu_devices)
-    if count < 1:
-        raise ValueError(f"cpu_devices must be at least 1, got {cpu_devices}")
     jax.config.update("jax_num_cpu_devices", count)
     return count
 

@@ -11,6 +11,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import aerostab as A
 from aerostab import compilation
@@ -142,3 +143,5 @@ def test_configure_cpu_backend_rejects_a_device_count_below_one():
         print(json.dumps(dict(error=str(error))))
     """
     assert "cpu_devices must be at least 1" in _fresh_process(code)["error"]
+    with pytest.raises(ValueError, match="at least 1"):  # also once the backends have started
+        compilation.configure_cpu_backend(0)
