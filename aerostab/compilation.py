@@ -32,6 +32,7 @@ importing aerostab does not):
 """
 
 import os
+import warnings
 
 import equinox as eqx
 import jax
@@ -45,9 +46,12 @@ MULTI_OUTPUT_FUSION_FLAG = "--xla_backend_extra_options=xla_cpu_use_multi_output
 
 
 def _backends_started() -> bool:
-    from jax._src import xla_bridge
+    try:
+        from jax._src import xla_bridge
 
-    return xla_bridge.backends_are_initialized()
+        return bool(xla_bridge.backends_are_initialized())
+    except (ImportError, AttributeError):  # JAX moved it: then jax.config.update below raises if too late
+        return False
 
 
 def usable_cores() -> int:
@@ -70,20 +74,29 @@ def configure_cpu_backend(cpu_devices: int | None = None) -> int | None:
 
     Returns:
         the number of CPU devices asked for, or ``None`` when nothing could be changed (the
-        backends had started) or the caller had already chosen the device count.
+        backends had started: a :class:`RuntimeWarning` says so where a setting is missing) or
+        the caller had already chosen the device count.
     """
     if cpu_devices is not None and int(cpu_devices) < 1:
         raise ValueError(f"cpu_devices must be at least 1, got {cpu_devices}")
-    if _backends_started():
-        return None
     flags = os.environ.get("XLA_FLAGS", "")
-    if "xla_backend_extra_options" not in flags:
-        os.environ["XLA_FLAGS"] = f"{flags} {MULTI_OUTPUT_FUSION_FLAG}".strip()
-    chosen = (
+    add_flag = "xla_backend_extra_options" not in flags
+    chosen = bool(
         "xla_force_host_platform_device_count" in flags
         or os.environ.get("JAX_NUM_CPU_DEVICES")
         or jax.config.jax_num_cpu_devices not in (None, -1)
     )
+    if _backends_started():
+        if add_flag or not chosen:
+            warnings.warn(
+                "configure_cpu_backend: JAX's backends have already started, so XLA's multi-output fusion "
+                "and the CPU device count stay as they are; call it before the first JAX operation",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+        return None
+    if add_flag:
+        os.environ["XLA_FLAGS"] = f"{flags} {MULTI_OUTPUT_FUSION_FLAG}".strip()
     if chosen:
         return None
     count = usable_cores() if cpu_devices is None else int(cpu_devices)

@@ -186,7 +186,8 @@ def engine_flops_per_lane_step(model, integrator, lanes=256):
 
     def chunk(dynamic, seed, indices):
         m, t = eqx.combine(dynamic, static)
-        return ensemble._simulate_chunk(m, t, seed, indices, HORIZON_S, integrator)
+        y0, *_ = ensemble._draw_initial_states(m, t, seed, indices)  # a chunk's two programs, in one
+        return ensemble._integrate(m, y0, HORIZON_S, integrator)
 
     def right_hand_sides(dynamic, states):
         m, _ = eqx.combine(dynamic, static)

@@ -228,14 +228,6 @@ def _integrate(model, y0, horizon_s, integrator):
     return jax.vmap(one)(y0)
 
 
-def _simulate_chunk(model, tip_off, seed, indices, horizon_s, integrator):
-    """Results of realisations ``indices`` on one device, in one program: a dict of arrays (what
-    :func:`_run_lanes` computes in two programs; kept for cost analyses of a whole chunk)."""
-    y0, rates, alpha0, plane_angle = _draw_initial_states(model, tip_off, seed, indices)
-    outputs = _integrate(model, y0, horizon_s, integrator)
-    return dict(outputs, initial_rates_rad_s=rates, alpha0_rad=alpha0, plane_angle_rad=plane_angle)
-
-
 def _integrate_sharded(mesh, model, y0, horizon_s, integrator):
     """:func:`_integrate` with the lanes sharded over ``mesh`` (``shard_map``: each device integrates
     its own lanes in its own loop, no communication; the model is replicated)."""

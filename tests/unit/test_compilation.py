@@ -133,6 +133,23 @@ def test_configure_cpu_backend_changes_nothing_once_the_backends_started():
     assert len(jax.devices("cpu")) == 1
 
 
+def test_configure_cpu_backend_called_too_late_warns_and_changes_nothing():
+    code = """
+    import json, os, warnings
+    import jax, jax.numpy as jnp
+    from aerostab import compilation
+    jnp.ones(3).block_until_ready()  # the backends start here
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        returned = compilation.configure_cpu_backend()
+    print(json.dumps(dict(returned=returned, devices=len(jax.devices("cpu")),
+                          flags=os.environ.get("XLA_FLAGS", ""), warnings=[str(w.message) for w in caught])))
+    """
+    out = _fresh_process(code)
+    assert out["returned"] is None and out["devices"] == 1 and out["flags"] == ""
+    assert len(out["warnings"]) == 1 and "before the first JAX operation" in out["warnings"][0]
+
+
 def test_configure_cpu_backend_rejects_a_device_count_below_one():
     code = """
     import json
