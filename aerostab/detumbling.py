@@ -17,6 +17,7 @@ import numpy as np
 from aerostab import components
 from aerostab.checks import concrete_or_none
 from aerostab.control.bdot import BdotController, Cyclogram
+from aerostab.control.defaults import DEFAULT_DETUMBLING_MAX_STEP_S
 from aerostab.control.magnetometer import Magnetometer
 from aerostab.dynamics import (
     AttitudeModel,
@@ -28,10 +29,6 @@ from aerostab.environment.orbit import Environment, FieldTaylorExpansion, field_
 from aerostab.rotations import safe_arccos
 from aerostab.simulate import RK4_TABLEAU, rk_step
 from aerostab.torques.magnetic import CoilTorque
-
-#: Default longest RK4 step [s] of the compute, control and delay phases of a detumbling run
-#: (:class:`DetumblingSteps`; chosen by the step-size study in its docstring).
-DEFAULT_DETUMBLING_MAX_STEP_S = 0.05
 
 
 class DetumblingSteps(eqx.Module):

@@ -17,15 +17,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from aerostab.constants import DEFAULT_DRAG_COEFFICIENT
-
-
-class SpacecraftError(ValueError):
-    """A spacecraft description that makes no physical sense (field name in the message)."""
-
-    def __init__(self, field: str, message: str):
-        super().__init__(f"{field}: {message}")
-        self.field = field
-        self.reason = message
+from aerostab.spacecraft_values import (  # noqa: F401 - re-exported: the public names of the spacecraft
+    PRESET_NOTES,
+    PRESETS,
+    SPACECRAFT_KEYS,
+    SpacecraftError,
+    check_spacecraft_values,
+)
 
 
 class Spacecraft(eqx.Module):
@@ -92,69 +90,10 @@ class Spacecraft(eqx.Module):
 
 
 def validate_spacecraft(spacecraft: Spacecraft) -> Spacecraft:
-    """Check physical sense on concrete values; raise :class:`SpacecraftError` naming the field.
-
-    Checks: positive sides, mass and drag coefficient; a symmetric, positive-definite
-    inertia tensor whose principal moments satisfy the triangle inequalities
-    (J1 + J2 ≥ J3 for every permutation); a CP offset inside the box.
-    """
-    size = np.asarray(spacecraft.size_m)
-    if size.shape != (3,) or not np.all(np.isfinite(size)) or np.any(size <= 0):
-        raise SpacecraftError("size_m", f"must be three positive lengths in metres, got {size.tolist()}")
-    mass = float(spacecraft.mass_kg)
-    if not np.isfinite(mass) or mass <= 0:
-        raise SpacecraftError("mass_kg", f"must be positive, got {mass}")
-    inertia = np.asarray(spacecraft.inertia_kg_m2)
-    if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
-        raise SpacecraftError("inertia_kg_m2", "must be [Jx, Jy, Jz] or a 3x3 matrix of finite numbers")
-    if not np.allclose(inertia, inertia.T, rtol=1e-12, atol=1e-15):
-        raise SpacecraftError("inertia_kg_m2", "the inertia tensor must be symmetric")
-    principal = np.linalg.eigvalsh(inertia)
-    if np.any(principal <= 0):
-        raise SpacecraftError("inertia_kg_m2", f"principal moments must be positive, got {principal.tolist()} kg·m²")
-    j1, j2, j3 = np.sort(principal)
-    if j1 + j2 < j3 * (1 - 1e-12):
-        raise SpacecraftError(
-            "inertia_kg_m2",
-            f"violates the triangle inequality J1 + J2 >= J3 (principal moments {principal.tolist()} kg·m²):"
-            " no rigid body has this inertia",
-        )
-    cd = float(spacecraft.drag_coefficient)
-    if not np.isfinite(cd) or cd <= 0:
-        raise SpacecraftError("drag_coefficient", f"must be positive, got {cd}")
-    dx = float(spacecraft.cp_offset_m)
-    half_length = 0.5 * size[0]
-    if not np.isfinite(dx) or abs(dx) > half_length:
-        raise SpacecraftError(
-            "cp_offset_m", f"must be between {-half_length} and {half_length} m (inside the box), got {dx}"
-        )
+    """Check physical sense on concrete values (:func:`aerostab.spacecraft_values.check_spacecraft_values`);
+    raise :class:`SpacecraftError` naming the field, or return the spacecraft."""
+    check_spacecraft_values(*(np.asarray(getattr(spacecraft, key)) for key in SPACECRAFT_KEYS))
     return spacecraft
-
-
-#: Presets of the paper (SPEC §1). SamSat-218D's mass is not in the paper: we assume
-#: 2.0 kg, the same as SamSat-QB50 (same 3U size and similar inertia). It enters only the
-#: orbit decay (ballistic coefficient), not the attitude motion about the CM.
-PRESETS = {
-    "samsat-qb50": dict(
-        size_m=(0.3, 0.1, 0.1),
-        mass_kg=2.0,
-        inertia_kg_m2=(0.0033, 0.012, 0.012),
-        cp_offset_m=0.055,
-        drag_coefficient=DEFAULT_DRAG_COEFFICIENT,
-    ),
-    "samsat-218d": dict(
-        size_m=(0.3, 0.1, 0.1),
-        mass_kg=2.0,
-        inertia_kg_m2=(0.005, 0.025, 0.025),
-        cp_offset_m=0.05,
-        drag_coefficient=DEFAULT_DRAG_COEFFICIENT,
-    ),
-}
-
-PRESET_NOTES = {
-    "samsat-qb50": "3U after deployment, mass 2 kg (paper); launched as a 2U and deploys an aerodynamic stabiliser",
-    "samsat-218d": "3U; mass 2.0 kg assumed (not given in the paper)",
-}
 
 
 def spacecraft_from_preset(name: str, **overrides) -> Spacecraft:

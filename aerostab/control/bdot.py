@@ -33,16 +33,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from aerostab.checks import as_float_array, concrete_or_none
-from aerostab.control.magnetometer import DEFAULT_SAMPLE_INTERVAL_S
-
-#: Minimum delay after switch-off before the magnetometer can be read [s] (SPEC §7).
-MIN_DELAY_S = 0.25
-
-#: Default coil effective area S_c [m²] (the paper's flat 10-layer PCB coils; SPEC §7).
-DEFAULT_COIL_AREA_M2 = 0.5
-
-#: Default per-axis current limit I_max [A]: S_c·I_max = 0.1 A·m² with S_c = 0.5 m².
-DEFAULT_CURRENT_LIMIT_A = 0.2
+from aerostab.control.defaults import (  # noqa: F401 - re-exported with the controller
+    DEFAULT_COIL_AREA_M2,
+    DEFAULT_CURRENT_LIMIT_A,
+    DEFAULT_SAMPLE_INTERVAL_S,
+    MIN_DELAY_S,
+)
 
 #: Saturation laws of :class:`BdotController`.
 SATURATIONS = ("clip", "tanh")

@@ -56,20 +56,17 @@ import jax.numpy as jnp
 import numpy as np
 
 from aerostab.checks import as_float_array, concrete_or_none
+from aerostab.control.defaults import (  # noqa: F401 - re-exported with the sensor
+    DEFAULT_COIL_COUPLING_T_PER_A_M2,
+    DEFAULT_COIL_DECAY_TIME_S,
+    DEFAULT_NOISE_STD_T,
+    DEFAULT_RANGE_T,
+    DEFAULT_RESOLUTION_T,
+    DEFAULT_SAMPLE_INTERVAL_S,
+)
 
 #: Quantisation modes of :class:`Magnetometer` (see the module docstring).
 QUANTISATION_MODES = ("straight_through", "round", "none")
-
-#: Paper's magnetometer (SPEC §7): full-scale range [T], resolution [T], noise std per axis [T].
-DEFAULT_RANGE_T = 4800e-6
-DEFAULT_RESOLUTION_T = 150e-9
-DEFAULT_NOISE_STD_T = 1500e-9
-#: 100 Hz, the AK8963 continuous measurement mode 2 [s].
-DEFAULT_SAMPLE_INTERVAL_S = 0.01
-#: Coil-to-sensor coupling κ [T/(A·m²)]: μ0/(4π)·2/r³ at r = 5 cm.
-DEFAULT_COIL_COUPLING_T_PER_A_M2 = 1.6e-3
-#: Decay time constant of the coils' field after switch-off τ_d [s] (below 1 LSB after τ_d·ln(1067) = 0.244 s).
-DEFAULT_COIL_DECAY_TIME_S = 0.035
 
 
 def _check_positive(name, value, *, allow_zero=False):

@@ -1,45 +1,32 @@
 """Environment models: atmosphere density, geomagnetic field, circular (decaying) orbit, sampling per RHS call."""
 
-from aerostab.environment.atmosphere import (
-    ATMOSPHERE_TABLES,
-    AbstractAtmosphere,
-    ExponentialAtmosphere,
-    TabulatedAtmosphere,
-    load_table_atmosphere,
-)
-from aerostab.environment.geomagnetic import (
-    IGRF,
-    MAGNETIC_FIELD_MODELS,
-    AbstractMagneticField,
-    TiltedDipole,
-    magnetic_field_from_name,
-)
-from aerostab.environment.orbit import (
-    CircularOrbit,
-    Environment,
-    EnvironmentSample,
-    FieldTaylorExpansion,
-    field_taylor_expansion,
-    magnetic_field_and_rate_components_N,
-    sample_environment,
-)
+from aerostab.lazy import lazy_exports
 
-__all__ = [
-    "ATMOSPHERE_TABLES",
-    "IGRF",
-    "MAGNETIC_FIELD_MODELS",
-    "AbstractAtmosphere",
-    "AbstractMagneticField",
-    "CircularOrbit",
-    "Environment",
-    "EnvironmentSample",
-    "ExponentialAtmosphere",
-    "FieldTaylorExpansion",
-    "TabulatedAtmosphere",
-    "TiltedDipole",
-    "field_taylor_expansion",
-    "load_table_atmosphere",
-    "magnetic_field_and_rate_components_N",
-    "magnetic_field_from_name",
-    "sample_environment",
-]
+__getattr__, __dir__, __all__ = lazy_exports(
+    globals(),
+    {
+        "aerostab.environment.atmosphere": (
+            "ATMOSPHERE_TABLES",
+            "AbstractAtmosphere",
+            "ExponentialAtmosphere",
+            "TabulatedAtmosphere",
+            "load_table_atmosphere",
+        ),
+        "aerostab.environment.geomagnetic": (
+            "IGRF",
+            "MAGNETIC_FIELD_MODELS",
+            "AbstractMagneticField",
+            "TiltedDipole",
+            "magnetic_field_from_name",
+        ),
+        "aerostab.environment.orbit": (
+            "CircularOrbit",
+            "Environment",
+            "EnvironmentSample",
+            "FieldTaylorExpansion",
+            "field_taylor_expansion",
+            "magnetic_field_and_rate_components_N",
+            "sample_environment",
+        ),
+    },
+)

@@ -8,18 +8,12 @@ realisation is counted as failed instead of silently continuing.
 """
 
 import abc
-import functools
-from importlib import resources
 
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-#: Table name → CSV file in ``aerostab/data``.
-ATMOSPHERE_TABLES = {
-    "gost4401-81": "gost4401_81_density.csv",
-    "us1976": "us1976_density.csv",
-}
+from aerostab.environment.names import EXPONENTIAL_ALTITUDE_RANGE_M, read_atmosphere_table
 
 
 class AbstractAtmosphere(eqx.Module):
@@ -70,8 +64,8 @@ class ExponentialAtmosphere(AbstractAtmosphere):
     rho0_kg_m3: jnp.ndarray
     h0_m: jnp.ndarray
     scale_height_m: jnp.ndarray
-    min_altitude_m: float = eqx.field(static=True, default=100e3)
-    max_altitude_m: float = eqx.field(static=True, default=2000e3)
+    min_altitude_m: float = eqx.field(static=True, default=EXPONENTIAL_ALTITUDE_RANGE_M[0])
+    max_altitude_m: float = eqx.field(static=True, default=EXPONENTIAL_ALTITUDE_RANGE_M[1])
 
     def __check_init__(self):
         if np.any(np.asarray(self.rho0_kg_m3) <= 0) or np.any(np.asarray(self.scale_height_m) <= 0):
@@ -87,23 +81,9 @@ class ExponentialAtmosphere(AbstractAtmosphere):
         return self.min_altitude_m, self.max_altitude_m
 
 
-@functools.cache
-def _read_table(name: str):
-    if name not in ATMOSPHERE_TABLES:
-        raise ValueError(f"unknown atmosphere table {name!r}; allowed: {', '.join(ATMOSPHERE_TABLES)}")
-    text = resources.files("aerostab.data").joinpath(ATMOSPHERE_TABLES[name]).read_text()
-    source_lines = [line[1:].strip() for line in text.splitlines() if line.startswith("#")]
-    rows = [line for line in text.splitlines() if line and not line.startswith("#")]
-    header = rows[0].split(",")
-    data = np.array([[float(v) for v in row.split(",")] for row in rows[1:]])
-    altitude_km = data[:, header.index("altitude_km")]
-    density = data[:, header.index("density_kg_m3")]
-    return altitude_km * 1e3, np.log(density), " ".join(source_lines)
-
-
 def load_table_atmosphere(name: str = "gost4401-81") -> TabulatedAtmosphere:
     """The tabulated atmosphere ``name`` (one of :data:`ATMOSPHERE_TABLES`)."""
-    altitude_m, log_density, source = _read_table(name)
+    altitude_m, log_density, source = read_atmosphere_table(name)
     steps = np.diff(altitude_m)
     uniform = float(steps[0]) if np.allclose(steps, steps[0], rtol=0, atol=1e-9 * steps[0]) else None
     return TabulatedAtmosphere(

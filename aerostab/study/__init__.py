@@ -4,22 +4,28 @@
 and writes ``results/<name>/``; ``KINDS`` holds the registered study kinds.
 """
 
-from aerostab.study.errors import StudyError
-from aerostab.study.kinds import KINDS, KindOutputs, RunContext, StudyKind, register_kind
-from aerostab.study.loader import ResolvedCase, ResolvedStudy, load_study
-from aerostab.study.runner import StudyRun, run_study, validate_study
+from aerostab.lazy import lazy_exports
 
-__all__ = [
-    "KINDS",
-    "KindOutputs",
-    "ResolvedCase",
-    "ResolvedStudy",
-    "RunContext",
-    "StudyError",
-    "StudyKind",
-    "StudyRun",
-    "load_study",
-    "register_kind",
-    "run_study",
-    "validate_study",
-]
+__getattr__, __dir__, __all__ = lazy_exports(
+    globals(),
+    {
+        "aerostab.study.errors": ("StudyError",),
+        "aerostab.study.kinds": (
+            "KINDS",
+            "KindOutputs",
+            "RunContext",
+            "StudyKind",
+            "register_kind",
+        ),
+        "aerostab.study.loader": (
+            "ResolvedCase",
+            "ResolvedStudy",
+            "load_study",
+        ),
+        "aerostab.study.runner": (
+            "StudyRun",
+            "run_study",
+            "validate_study",
+        ),
+    },
+)

@@ -24,14 +24,9 @@ from aerostab.montecarlo import (
     UniformRates,
 )
 from aerostab.simulate import Integrator
-from aerostab.spacecraft import Spacecraft, validate_spacecraft
+from aerostab.spacecraft import SPACECRAFT_KEYS, Spacecraft, validate_spacecraft
 from aerostab.torques import TORQUES, HysteresisTorque, ResidualDipoleTorque
 from aerostab.torques.hysteresis import ROD_LOOPS, FlatleyHenrettyRod, HysteresisRod, HysteresisRods
-
-#: ``environment.torques`` names that are built here from their sections (they need parameters,
-#: so :data:`aerostab.torques.TORQUES` does not hold them): the hysteresis rods of the ``rods``
-#: section and the constant dipole ``environment.residual_dipole_A_m2``.
-MAGNETIC_TORQUE_NAMES = ("hysteresis_rods", "residual_dipole")
 
 #: Body axis name → unit vector.
 BODY_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
@@ -46,9 +41,6 @@ def build_atmosphere(atmosphere):
         jnp.asarray(atmosphere.h0_km * 1e3, dtype=float),
         jnp.asarray(atmosphere.scale_height_km * 1e3, dtype=float),
     )
-
-
-SPACECRAFT_KEYS = ("size_m", "mass_kg", "inertia_kg_m2", "cp_offset_m", "drag_coefficient")
 
 
 def build_spacecraft(section) -> Spacecraft:
@@ -197,7 +189,7 @@ def build_magnetometer(magnetometer):
 
 def build_torques(study) -> tuple:
     """The torques named in ``environment.torques``: parameter-free ones by name, the magnetic ones
-    (:data:`MAGNETIC_TORQUE_NAMES`) from their sections."""
+    (:data:`aerostab.torques.names.MAGNETIC_TORQUE_NAMES`) from their sections."""
     torques = []
     for name in study.environment.torques:
         if name == "hysteresis_rods":

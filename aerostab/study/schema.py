@@ -35,12 +35,16 @@ from pydantic import (
 from pydantic_core import PydanticCustomError, PydanticUndefined
 
 from aerostab.constants import EARTH_MU_M3_S2, EARTH_RADIUS_M
-from aerostab.environment.atmosphere import ATMOSPHERE_TABLES
-from aerostab.environment.geomagnetic import MAGNETIC_FIELD_MODELS, datetime_to_decimal_year, epoch_datetime
-from aerostab.spacecraft import PRESETS, Spacecraft, SpacecraftError, validate_spacecraft
-from aerostab.study.build import MAGNETIC_TORQUE_NAMES, SPACECRAFT_KEYS, build_atmosphere
+from aerostab.environment.epochs import datetime_to_decimal_year, epoch_datetime
+from aerostab.environment.names import (
+    ATMOSPHERE_TABLES,
+    EXPONENTIAL_ALTITUDE_RANGE_M,
+    MAGNETIC_FIELD_MODELS,
+    table_altitude_range_m,
+)
+from aerostab.spacecraft_values import PRESETS, SPACECRAFT_KEYS, SpacecraftError, check_spacecraft_values
 from aerostab.study.errors import format_value
-from aerostab.torques import TORQUES
+from aerostab.torques.names import MAGNETIC_TORQUE_NAMES, TORQUE_NAMES
 
 #: Custom pydantic error type whose message is already in our words (see errors.py).
 CUSTOM_ERROR = "aerostab"
@@ -216,7 +220,7 @@ PresetName = Literal[tuple(PRESETS)]
 TableName = Literal[tuple(ATMOSPHERE_TABLES)]
 #: Torque names of ``environment.torques``: the parameter-free ones of :data:`aerostab.torques.TORQUES`
 #: and the magnetic ones that the study layer builds from their sections (rods, residual dipole).
-TorqueName = Literal[tuple(dict.fromkeys((*TORQUES, *MAGNETIC_TORQUE_NAMES)))]
+TorqueName = Literal[(*TORQUE_NAMES, *MAGNETIC_TORQUE_NAMES)]
 MagneticFieldName = Literal[("none", *MAGNETIC_FIELD_MODELS)]
 RatesFrame = Literal["orbital", "inertial"]
 
@@ -701,7 +705,7 @@ def spacecraft_issues(section: SpacecraftSection, path: str = "spacecraft") -> l
     if issues:
         return issues
     try:
-        validate_spacecraft(Spacecraft(**values))
+        check_spacecraft_values(**values)
     except SpacecraftError as error:
         reason = error.reason
         if "got" not in reason:
@@ -718,7 +722,7 @@ def resolved_spacecraft_section(section: SpacecraftSection) -> SpacecraftSection
 
 def atmosphere_range_km(atmosphere) -> tuple[float, float]:
     """Altitude interval [km] on which the chosen atmosphere is defined."""
-    low_m, high_m = build_atmosphere(atmosphere).altitude_range_m
+    low_m, high_m = table_altitude_range_m(atmosphere) if isinstance(atmosphere, str) else EXPONENTIAL_ALTITUDE_RANGE_M
     return low_m / 1e3, high_m / 1e3
 
 

@@ -92,7 +92,6 @@ all CubeSat rods.
 import abc
 import dataclasses
 import math
-from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -102,66 +101,19 @@ import numpy as np
 from aerostab import components, constants
 from aerostab.checks import concrete_or_none
 from aerostab.torques.magnetic import AbstractMagneticDipole, AbstractMagneticTorque
+from aerostab.torques.rod_loops import (  # noqa: F401 - re-exported with the rod models
+    CUBESAT_ROD_LENGTH_M,
+    CUBESAT_ROD_VOLUME_M3,
+    CUBESAT_ROD_WIDTH_M,
+    ROD_LOOPS,
+    RodLoop,
+)
 
 #: Default width ε of the smoothed sign ``tanh(Ḃ_τ/ε)`` [T/s] (see the module docstring).
 DEFAULT_SIGN_SMOOTHING_T_S = 1e-9
 
 #: Bisection steps of the demagnetisation solve (bracket ~3e2 in ``k·H`` units → 2e-17).
 _BISECTION_STEPS = 64
-
-
-class RodLoop(NamedTuple):
-    """Hysteresis-loop parameters of a rod, with where they come from."""
-
-    coercive_force_A_m: float
-    remanence_T: float
-    saturation_T: float
-    source: str
-
-
-#: Named loop presets (SPEC §7: "rod parameters from published CubeSat rod designs").
-ROD_LOOPS = {
-    "hymu80_apparent": RodLoop(
-        coercive_force_A_m=12.0,
-        remanence_T=0.004,
-        saturation_T=0.025,
-        source=(
-            "Apparent (measured-on-the-rod) loop of a thin HyMu-80 rod (95 mm long, 1-2 mm across): the 'typical small "
-            "satellite damper in the literature' of Princeton Satellite Systems' CubeSat Toolbox demo "
-            "MagneticHysteresisOrbit (2014); the University of Washington HuskySat-1 ADCS simulation "
-            "(init_hysteresis_rods.m, 'apparent parameters') has the same H_c and B_r with B_s = 0.027 T. "
-            "Commonly traced to the apparent values of Gerhardt & Palo, 'Passive Magnetic Attitude Control "
-            "for CubeSat Spacecraft', AIAA/USU SmallSat 2010 (CSSWE); that paper's table was not re-read here."
-        ),
-    ),
-    "hymu80_bulk": RodLoop(
-        coercive_force_A_m=1.59,
-        remanence_T=0.35,
-        saturation_T=0.73,
-        source=(
-            "HyMu-80 bulk material (H_c = 0.02 Oe): HuskySat-1 ADCS simulation (University of Washington, "
-            "init_hysteresis_rods.m, 'material parameters'); the same values in the open-source adcsim "
-            "CubeSat simulator. Use with a demagnetising factor (FlatleyHenrettyRod) — a thin rod's apparent "
-            "loop is far flatter."
-        ),
-    ),
-    "hymu80_bulk_gerhardt_palo": RodLoop(
-        coercive_force_A_m=0.96,
-        remanence_T=0.35,
-        saturation_T=0.74,
-        source=(
-            "HyMu-80 bulk material as quoted for Gerhardt & Palo, SmallSat 2010 (CSSWE) in this project's "
-            "task brief; not re-checked against the paper here."
-        ),
-    ),
-}
-
-#: Length [m] and width [m] of a typical CubeSat hysteresis rod, 1 mm × 1 mm × 95 mm: it fits along a 1U
-#: edge; 95 mm is the length of the rods in PSS's CubeSat Toolbox demo (which are 2 mm across).
-CUBESAT_ROD_LENGTH_M = 0.095
-CUBESAT_ROD_WIDTH_M = 1.0e-3
-#: Volume of that rod [m³] (square cross-section).
-CUBESAT_ROD_VOLUME_M3 = CUBESAT_ROD_LENGTH_M * CUBESAT_ROD_WIDTH_M**2
 
 
 def smooth_sign(x, width):

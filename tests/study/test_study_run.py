@@ -15,7 +15,9 @@ from aerostab.study.kinds import trajectory
 @pytest.fixture
 def compile_once(monkeypatch):
     """Cases that differ only in values must share one compiled simulation."""
-    monkeypatch.setattr(trajectory, "_SIMULATE", eqx.filter_jit(eqx.debug.assert_max_traces(simulate, max_traces=1)))
+    _, alpha_and_spin = trajectory._compiled()
+    counted = eqx.filter_jit(eqx.debug.assert_max_traces(simulate, max_traces=1))
+    monkeypatch.setattr(trajectory, "_compiled", lambda: (counted, alpha_and_spin))
 
 
 def test_run_study_several_cases(base_study, tmp_path, compile_once):

@@ -41,21 +41,15 @@ import hashlib
 import math
 from typing import Literal
 
-import jax
 import numpy as np
 
-from aerostab.analytic.moment import fit_coefficient_a_nk, moment_coefficient_m0
-from aerostab.analytic.planar import coefficient_c, rayleigh_cdf, uniform_cdf
-from aerostab.montecarlo import (
-    TipOff,
+from aerostab.montecarlo.statistics import (
     dkw_band,
     probability_below,
     quantiles_with_ci,
-    run_ensemble,
     sup_distance_below,
     tumbling_fraction,
 )
-from aerostab.study.build import box_parameters, build_integrator, build_model, build_tip_off, circular_flow
 from aerostab.study.errors import format_value
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.schema import Section, option
@@ -65,8 +59,16 @@ QUANTILES = ("0.5", "0.9", "0.95", "0.99")
 CURVE_GRID_DEG = np.linspace(0.0, 180.0, 721)
 DKW_CONFIDENCE = 0.95
 
-_RAYLEIGH_CDF = jax.jit(rayleigh_cdf)
-_UNIFORM_CDF = jax.jit(uniform_cdf)
+
+@functools.cache
+def _planar_cdfs():
+    """Laws (11) and (12), compiled once (JAX is imported when a study runs, not when it is validated)."""
+    import jax
+
+    from aerostab.analytic.planar import rayleigh_cdf, uniform_cdf
+
+    return jax.jit(rayleigh_cdf), jax.jit(uniform_cdf)
+
 
 OUTPUTS_DOC = """\
 - `samples.npz`: `alpha_max_deg` [n_cases, n_realisations] (NaN for a failed realisation),
@@ -105,12 +107,12 @@ class AnalyticSection(Section):
     )
 
 
-def _tip_off(initial) -> TipOff:
-    return build_tip_off(initial)
-
-
 def analytic_law(study) -> dict | None:
     """Coefficients of the planar law of a case and its CDF (a callable of α_max [rad]); None for law none."""
+    from aerostab.analytic.moment import fit_coefficient_a_nk, moment_coefficient_m0
+    from aerostab.analytic.planar import coefficient_c
+    from aerostab.study.build import box_parameters, circular_flow
+
     law = study.analytic.law
     if law == "none":
         return None
@@ -151,14 +153,14 @@ def analytic_law(study) -> dict | None:
         info["sigma_deg_s"] = sigma_deg_s
 
         def cdf(alpha_rad):
-            return np.asarray(_RAYLEIGH_CDF(np.asarray(alpha_rad, dtype=float), a, c, alpha0, sigma))
+            return np.asarray(_planar_cdfs()[0](np.asarray(alpha_rad, dtype=float), a, c, alpha0, sigma))
 
     else:
         rate_max = math.radians(rates.max_deg_s)
         info["rate_max_deg_s"] = rates.max_deg_s
 
         def cdf(alpha_rad):
-            return np.asarray(_UNIFORM_CDF(np.asarray(alpha_rad, dtype=float), a, c, alpha0, rate_max))
+            return np.asarray(_planar_cdfs()[1](np.asarray(alpha_rad, dtype=float), a, c, alpha0, rate_max))
 
     info["cdf"] = cdf
     return info
@@ -277,13 +279,16 @@ class AlphaMaxCdfKind(StudyKind):
 
 
 def _run_case(index, case, context: RunContext) -> dict:
+    from aerostab.montecarlo.ensemble import run_ensemble
+    from aerostab.study.build import build_integrator, build_model, build_tip_off
+
     study = case.study
     model = build_model(study)
     simulation, montecarlo = study.simulation, study.montecarlo
     integrator = build_integrator(simulation)
     result = run_ensemble(
         model,
-        _tip_off(study.initial),
+        build_tip_off(study.initial),
         int(montecarlo.seed),
         int(montecarlo.realisations),
         float(simulation.horizon_s),

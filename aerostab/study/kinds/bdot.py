@@ -22,17 +22,7 @@ distribution of the damping time (Monte Carlo over tip-off directions and sensor
 import numpy as np
 
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
-from aerostab.study.kinds.magnetic import (
-    COMMON_SECTIONS,
-    SECTIONS,
-    DetumblingSection,
-    case_entry,
-    cases_table,
-    kind_issues,
-    run_detumbling_cases,
-    samples,
-    time_series_table,
-)
+from aerostab.study.kinds.magnetic_sections import COMMON_SECTIONS, SECTIONS, DetumblingSection, kind_issues
 
 OUTPUTS_DOC = """\
 - `summary.json`: `rate_threshold_deg_s`, `damped_cases` and `spun_up_cases` (counts),
@@ -191,6 +181,14 @@ class BdotKind(StudyKind):
         return kind_issues(self.name, sections)
 
     def run(self, cases, context: RunContext) -> KindOutputs:
+        from aerostab.study.kinds.magnetic import (
+            case_entry,
+            cases_table,
+            run_detumbling_cases,
+            samples,
+            time_series_table,
+        )
+
         runs = run_detumbling_cases(cases, context, self.name)
         entries = [case_entry(run) for run in runs]
         recommended = recommended_cyclograms(entries)

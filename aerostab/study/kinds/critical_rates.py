@@ -12,34 +12,36 @@ With ``critical.reference_roll_rate_deg_s`` the kind also reports where each cur
 that roll rate (linear interpolation on the altitude grid).
 """
 
+import functools
 import math
 
-import jax
 import numpy as np
 
-from aerostab.analytic import moment, resonance, spatial
-from aerostab.study.build import box_parameters, circular_flow
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.schema import Section, ValuesOrRange, grid_altitude_issues, grid_values, option
 
-RELATIONS = tuple(name for name, _, _ in resonance.RESONANCE_RELATIONS)
 
-_M_NK = jax.jit(moment.fit_coefficient_m_nk)
+@functools.cache
+def _compiled():
+    """``(m_nk(k_s), critical curves)`` compiled once (JAX is imported when a study runs, not when it is validated)."""
+    import jax
 
+    from aerostab.analytic import moment, resonance, spatial
 
-@jax.jit
-def _critical_curves(cp_offset_m, drag_coefficient, reference_area_m2, transverse_inertia_kg_m2, pressure, m_nk, jx):
-    """ω_a(H) and the critical roll rates (19)-(21) [rad/s], compiled once per shape."""
-    m0 = moment.moment_coefficient_m0(
-        cp_offset_m, drag_coefficient, reference_area_m2, transverse_inertia_kg_m2, pressure
-    )
-    omega_a = spatial.omega_a(m0, m_nk)
-    return omega_a, resonance.critical_roll_rates(omega_a, jx)
+    def curves(cp_offset_m, drag_coefficient, reference_area_m2, transverse_inertia_kg_m2, pressure, m_nk, jx):
+        """ω_a(H) and the critical roll rates (19)-(21) [rad/s]."""
+        m0 = moment.moment_coefficient_m0(
+            cp_offset_m, drag_coefficient, reference_area_m2, transverse_inertia_kg_m2, pressure
+        )
+        omega_a = spatial.omega_a(m0, m_nk)
+        return omega_a, resonance.critical_roll_rates(omega_a, jx)
+
+    return jax.jit(moment.fit_coefficient_m_nk), jax.jit(curves)
 
 
 def critical_curves(box: dict, pressure_Pa, m_nk: float, inertia_ratio_x: float):
     """ω_a and ω_xkr of each relation [rad/s] at the dynamic pressures ``pressure_Pa``, for a box_parameters dict."""
-    return _critical_curves(
+    return _compiled()[1](
         box["cp_offset_m"],
         box["drag_coefficient"],
         box["reference_area_m2"],
@@ -101,6 +103,10 @@ class CriticalRatesKind(StudyKind):
         return grid_altitude_issues("critical.altitudes_km", critical.altitudes_km, environment.atmosphere)
 
     def run(self, cases, context: RunContext) -> KindOutputs:
+        from aerostab.analytic.resonance import RESONANCE_RELATIONS
+        from aerostab.study.build import box_parameters, circular_flow
+
+        relations = tuple(name for name, _, _ in RESONANCE_RELATIONS)
         many = len(cases) > 1
         columns = {name: [] for name in ("label", "altitude_km", "dynamic_pressure_Pa", "omega_a_deg_s", "relation")}
         columns["omega_xkr_deg_s"] = []
@@ -112,13 +118,13 @@ class CriticalRatesKind(StudyKind):
             flow = circular_flow(study.environment.atmosphere, altitudes_km)
             k_s = box["side_ratio"]
             inertia_ratio_x = box["inertia_x_kg_m2"] / box["transverse_inertia_kg_m2"]
-            m_nk = float(_M_NK(k_s))
+            m_nk = float(_compiled()[0](k_s))
             omega_a, critical = critical_curves(box, flow["dynamic_pressure_Pa"], m_nk, inertia_ratio_x)
             omega_a = np.asarray(omega_a)
             rates = {name: np.rad2deg(np.asarray(value)) for name, value in critical.items()}
             spacecraft_summary.append(dict(label=case.label, inertia_ratio_x=inertia_ratio_x, k_s=k_s, m_nk=m_nk))
             for index, altitude in enumerate(altitudes_km):
-                for relation in RELATIONS:
+                for relation in relations:
                     value = float(rates[relation][index])
                     entry = dict(
                         altitude_km=float(altitude),
@@ -134,7 +140,7 @@ class CriticalRatesKind(StudyKind):
                     columns["omega_xkr_deg_s"].append(value)
             reference = study.critical.reference_roll_rate_deg_s
             if reference is not None:
-                for relation in RELATIONS:
+                for relation in relations:
                     for altitude in crossing_altitudes(altitudes_km, rates[relation], reference):
                         crossings.append(dict(label=case.label, relation=relation, altitude_km=altitude))
         table = {

@@ -15,15 +15,13 @@ after detumbling, is set. ``design.report_altitude_km`` adds that tolerance at o
 σ beside d = Δx l b/J_n of the spacecraft's box for several J_n.
 """
 
+import functools
 import math
 from typing import Annotated, Literal, Union
 
-import jax
 import numpy as np
 from pydantic import Field
 
-from aerostab.analytic import design
-from aerostab.study.build import box_parameters, circular_flow
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.schema import (
     GridRange,
@@ -35,11 +33,24 @@ from aerostab.study.schema import (
     option,
 )
 
-_REQUIRED = {
-    "rayleigh": jax.jit(design.required_design_parameter_rayleigh),
-    "uniform": jax.jit(design.required_design_parameter_uniform),
-}
-_ALLOWED = {"rayleigh": jax.jit(design.allowed_sigma_rayleigh), "uniform": jax.jit(design.allowed_rate_max_uniform)}
+
+@functools.cache
+def _bounds():
+    """Bounds (22), (23) and their inverses per rate law, compiled once: ``(required, allowed)``.
+
+    JAX is imported when a study runs, not when one is validated.
+    """
+    import jax
+
+    from aerostab.analytic import design
+
+    required = {
+        "rayleigh": jax.jit(design.required_design_parameter_rayleigh),
+        "uniform": jax.jit(design.required_design_parameter_uniform),
+    }
+    allowed = {"rayleigh": jax.jit(design.allowed_sigma_rayleigh), "uniform": jax.jit(design.allowed_rate_max_uniform)}
+    return required, allowed
+
 
 #: rate law → (its key in the design.rates section, the summary key of the tolerated rate, symbol).
 _LAW_KEYS = {
@@ -180,6 +191,10 @@ class DesignBoundKind(StudyKind):
         return issues
 
     def run(self, cases, context: RunContext) -> KindOutputs:
+        from aerostab.analytic import design
+        from aerostab.study.build import box_parameters, circular_flow
+
+        required_bound, allowed_bound = _bounds()
         rows, nomogram, spacecraft_rows, tolerated = [], [], [], []
         for case in cases:
             study, section = case.study, case.study.design
@@ -194,7 +209,7 @@ class DesignBoundKind(StudyKind):
             p_star, alpha0 = section.p_star, math.radians(section.alpha0_deg)
             # [altitude, α*, rate]
             required = np.asarray(
-                _REQUIRED[law](
+                required_bound[law](
                     np.deg2rad(rates_deg_s)[None, None, :],
                     p_star,
                     np.deg2rad(alpha_star)[None, :, None],
@@ -205,7 +220,9 @@ class DesignBoundKind(StudyKind):
             )
             allowed_deg_s = np.rad2deg(
                 np.asarray(
-                    _ALLOWED[law](d_spacecraft, p_star, np.deg2rad(alpha_star)[None, :], alpha0, c0, pressure[:, None])
+                    allowed_bound[law](
+                        d_spacecraft, p_star, np.deg2rad(alpha_star)[None, :], alpha0, c0, pressure[:, None]
+                    )
                 )
             )
             many = len(cases) > 1
@@ -250,7 +267,9 @@ class DesignBoundKind(StudyKind):
                     "dynamic_pressure_Pa"
                 ][0]
                 report = np.rad2deg(
-                    np.asarray(_ALLOWED[law](d_spacecraft, p_star, np.deg2rad(alpha_star), alpha0, c0, report_pressure))
+                    np.asarray(
+                        allowed_bound[law](d_spacecraft, p_star, np.deg2rad(alpha_star), alpha0, c0, report_pressure)
+                    )
                 )
                 for a_star, value in zip(alpha_star, np.atleast_1d(report), strict=True):
                     tolerated.append(

@@ -19,17 +19,11 @@ import numpy as np
 
 from aerostab.study.errors import format_value
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
-from aerostab.study.kinds.magnetic import (
+from aerostab.study.kinds.magnetic_sections import (
     COMMON_SECTIONS,
     SECTIONS,
     HysteresisDetumblingSection,
-    case_entry,
-    cases_table,
-    finite_or_none,
     kind_issues,
-    run_detumbling_cases,
-    samples,
-    time_series_table,
 )
 
 OUTPUTS_DOC = """\
@@ -58,6 +52,8 @@ def orbital_rate_deg_s(orbit) -> float:
 
 def settling(run, window_s: float) -> dict:
     """Settling angle (max α) and residual rate (mean |ω|) over the last ``window_s`` of the records."""
+    from aerostab.study.kinds.magnetic import finite_or_none
+
     ok = ~run.failed
     if not ok.any():
         return dict(settling_angle_deg=None, residual_rate_deg_s=None, final_alpha_deg=None)
@@ -107,6 +103,14 @@ class HysteresisKind(StudyKind):
         return issues
 
     def run(self, cases, context: RunContext) -> KindOutputs:
+        from aerostab.study.kinds.magnetic import (
+            case_entry,
+            cases_table,
+            run_detumbling_cases,
+            samples,
+            time_series_table,
+        )
+
         runs = run_detumbling_cases(cases, context, self.name)
         entries = []
         for run in runs:

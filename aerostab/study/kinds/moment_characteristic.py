@@ -14,12 +14,11 @@ with the fitted ``a_nk``, ``m_nk`` and the largest error of the approximation
 the CM, so the curves are negative: the moment restores α toward 0.
 """
 
+import functools
 import math
 
-import jax
 import numpy as np
 
-from aerostab.analytic import moment
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.schema import Section, option
 
@@ -48,9 +47,10 @@ OUTPUTS_DOC = """\
 """
 
 
-@jax.jit
 def _curves(alpha, k_s):
     """a_nk, m_nk and the six curves (divided by |m0|) for one k_s, compiled once per grid size."""
+    from aerostab.analytic import moment
+
     m0 = -1.0  # the curves are M_α / |m0|
     a_nk, m_nk = moment.fit_coefficient_a_nk(k_s), moment.fit_coefficient_m_nk(k_s)
     curves = {
@@ -62,6 +62,14 @@ def _curves(alpha, k_s):
         "moment_eq7": moment.moment_sinusoidal(alpha, m0, m_nk),
     }
     return a_nk, m_nk, curves
+
+
+@functools.cache
+def _compiled_curves():
+    """:func:`_curves` compiled once per grid size (JAX is imported when a study runs, not when it is validated)."""
+    import jax
+
+    return jax.jit(_curves)
 
 
 def k_s_key(k_s: float) -> str:
@@ -109,13 +117,15 @@ class MomentCharacteristicKind(StudyKind):
         return self.single_case_issues(cases, "list the k_s values in moment.k_s instead")
 
     def run(self, cases, context: RunContext) -> KindOutputs:
+        from aerostab.analytic import moment
+
         section = cases[0].study.moment
         alpha = np.linspace(0.0, math.pi, section.alpha_points)
         columns = {name: [] for name in ("k_s", "alpha_deg", *CURVES)}
         coefficients = {name: [] for name in ("k_s", "a_nk", "m_nk", "fit_error_eq3", "fit_error_eq7")}
         a_nk, m_nk, fit_max_error = {}, {}, {}
         for k_s in section.k_s:
-            a, m, curves = _curves(alpha, float(k_s))
+            a, m, curves = _compiled_curves()(alpha, float(k_s))
             a, m = float(a), float(m)
             curves = {name: np.asarray(values, dtype=float) + 0.0 for name, values in curves.items()}  # no -0
             columns["k_s"].append(np.full(alpha.shape, float(k_s)))

@@ -18,16 +18,13 @@ their mean rates over the duration (altitude lost per day; until re-entry if ear
 of their initial rates (the ratio of the ballistic coefficients).
 """
 
+import functools
 import math
 from typing import Literal
 
-import equinox as eqx
-import jax.numpy as jnp
 import numpy as np
 
-from aerostab.analytic import scaling
 from aerostab.constants import DEFAULT_DRAG_COEFFICIENT
-from aerostab.study.build import box_parameters, build_atmosphere
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.schema import (
     Section,
@@ -38,9 +35,17 @@ from aerostab.study.schema import (
     spacecraft_issues,
 )
 
-_INTEGRATE = eqx.filter_jit(scaling.integrate_decay)
-_LIFETIME = eqx.filter_jit(scaling.lifetime)
-_DECAY_RATE = eqx.filter_jit(scaling.decay_rate)
+
+@functools.cache
+def _compiled():
+    """``(integrate_decay, lifetime, decay_rate)`` compiled once (JAX is imported when a study runs, not when it
+    is validated)."""
+    import equinox as eqx
+
+    from aerostab.analytic import scaling
+
+    return eqx.filter_jit(scaling.integrate_decay), eqx.filter_jit(scaling.lifetime), eqx.filter_jit(scaling.decay_rate)
+
 
 DAY_S = 86400.0
 #: Mean Gregorian month [days] (the figure's time axis).
@@ -117,6 +122,9 @@ class DecaySection(Section):
 
 def satellite_parameters(satellite: SatelliteSection) -> dict:
     """Mass, area (and where it comes from), c0 and σ_x of one (validated) satellite entry."""
+    from aerostab.analytic import scaling
+    from aerostab.study.build import box_parameters
+
     if satellite.spacecraft is not None:
         box = box_parameters(resolved_spacecraft_section(satellite.spacecraft))
         if satellite.attitude == "stabilised":
@@ -200,6 +208,11 @@ class OrbitDecayKind(StudyKind):
         return self.single_case_issues(cases, "list the satellites in decay.satellites instead")
 
     def run(self, cases, context: RunContext) -> KindOutputs:
+        import jax.numpy as jnp
+
+        from aerostab.study.build import build_atmosphere
+
+        integrate_decay, lifetime, decay_rate = _compiled()
         study = cases[0].study
         section = study.decay
         atmosphere = build_atmosphere(study.environment.atmosphere)
@@ -209,13 +222,13 @@ class OrbitDecayKind(StudyKind):
         for satellite in section.satellites:
             parameters = satellite_parameters(satellite)
             sigma = jnp.asarray(parameters["ballistic_coefficient_m2_kg"])
-            t_s, altitude_m = _INTEGRATE(
+            t_s, altitude_m = integrate_decay(
                 jnp.asarray(altitude0_m), sigma, atmosphere, float(duration_s), float(step_s), min_altitude_m=end_m
             )
             t_days, altitude_km = np.asarray(t_s) / DAY_S, np.asarray(altitude_m) / 1e3
             keep = t_days <= section.duration_days * (1 + 1e-12)
             t_days, altitude_km = t_days[keep], altitude_km[keep]
-            lifetime_days = float(_LIFETIME(jnp.asarray(altitude0_m), sigma, atmosphere, jnp.asarray(end_m))) / DAY_S
+            lifetime_days = float(lifetime(jnp.asarray(altitude0_m), sigma, atmosphere, jnp.asarray(end_m))) / DAY_S
             fell = not np.isfinite(altitude_km[-1])
             if fell and math.isfinite(lifetime_days):  # end the history on the exact re-entry point
                 inside = np.isfinite(altitude_km) & (t_days < lifetime_days)
@@ -226,7 +239,7 @@ class OrbitDecayKind(StudyKind):
                 mean_rate = (section.altitude0_km - section.end_altitude_km) / lifetime_days
             else:
                 mean_rate = (section.altitude0_km - float(altitude_km[-1])) / float(t_days[-1])
-            initial_rate = -float(_DECAY_RATE(jnp.asarray(altitude0_m), sigma, atmosphere)) * DAY_S / 1e3
+            initial_rate = -float(decay_rate(jnp.asarray(altitude0_m), sigma, atmosphere)) * DAY_S / 1e3
             rows.append(
                 dict(
                     label=satellite.label,

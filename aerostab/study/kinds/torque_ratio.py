@@ -16,11 +16,10 @@ Two parts, either or both:
   own altitude (the presets: SamSat-218D at 486 km, SamSat-QB50 at 405 km).
 """
 
-import jax
+import functools
+
 import numpy as np
 
-from aerostab.analytic import scaling
-from aerostab.study.build import box_parameters, circular_flow
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.schema import (
     RangeTriple,
@@ -33,10 +32,34 @@ from aerostab.study.schema import (
     spacecraft_issues,
 )
 
-#: The closed forms, compiled once per shape (evaluated eagerly, every jnp operation would compile).
-_RATIO = jax.jit(scaling.max_aero_to_max_gravity_ratio)
-_BOUNDARY = jax.jit(scaling.margin_boundary)
-_SCALE = jax.jit(scaling.scale_spacecraft_parameters)
+
+@functools.cache
+def _closed_forms():
+    """``(ratio, boundary, scale)``: the closed forms, compiled once per shape (evaluated eagerly, every jnp
+    operation would compile). JAX is imported when a study runs, not when one is validated."""
+    import jax
+
+    from aerostab.analytic import scaling
+
+    return (
+        jax.jit(scaling.max_aero_to_max_gravity_ratio),
+        jax.jit(scaling.margin_boundary),
+        jax.jit(scaling.scale_spacecraft_parameters),
+    )
+
+
+def _ratio(*args):
+    return _closed_forms()[0](*args)
+
+
+def _boundary(*args):
+    return _closed_forms()[1](*args)
+
+
+def _scale(*args):
+    return _closed_forms()[2](*args)
+
+
 #: What the boundary depends on.
 _BOUNDARY_KEYS = ("size_m", "inertia_x_kg_m2", "transverse_inertia_kg_m2", "drag_coefficient")
 
@@ -141,6 +164,8 @@ class TorqueRatioKind(StudyKind):
         return []
 
     def run(self, cases, context: RunContext) -> KindOutputs:
+        from aerostab.study.build import box_parameters, circular_flow
+
         section = cases[0].study.map
         environment = cases[0].study.environment
         tables, npz, summary = {}, {}, {}
@@ -169,9 +194,9 @@ class TorqueRatioKind(StudyKind):
             curves, ratio = [], np.empty((len(section.scale), len(altitudes_km), len(margins)))
             for index, factor in enumerate(section.scale):
                 size, inertia_x, inertia_n = _scaled(base, factor, section.density_ratio)
-                boundary = np.asarray(_BOUNDARY(size, inertia_x, inertia_n, base["drag_coefficient"], pressure, rate))
+                boundary = np.asarray(_boundary(size, inertia_x, inertia_n, base["drag_coefficient"], pressure, rate))
                 ratio[index] = np.asarray(
-                    _RATIO(
+                    _ratio(
                         margins[None, :] * size[0],
                         size,
                         inertia_x,
@@ -188,7 +213,7 @@ class TorqueRatioKind(StudyKind):
                 box = box_parameters(case.study.spacecraft)
                 if all(np.array_equal(box[key], base[key]) for key in _BOUNDARY_KEYS):
                     continue  # the same curve as the map's scale 1
-                boundary = _BOUNDARY(
+                boundary = _boundary(
                     box["size_m"],
                     box["inertia_x_kg_m2"],
                     box["transverse_inertia_kg_m2"],
@@ -233,12 +258,14 @@ class TorqueRatioKind(StudyKind):
 def _scaled(base: dict, factor: float, density_ratio: float):
     """Sides, J_x and J_n of the base satellite scaled by ``factor`` (same shape; density × ``density_ratio``)."""
     inertia = np.asarray([base["inertia_x_kg_m2"], base["transverse_inertia_kg_m2"]])
-    scaled = _SCALE(base["size_m"], base["mass_kg"], inertia, base["cp_offset_m"], factor, density_ratio)
+    scaled = _scale(base["size_m"], base["mass_kg"], inertia, base["cp_offset_m"], factor, density_ratio)
     inertia_x, inertia_n = np.asarray(scaled.inertia_kg_m2)
     return np.asarray(scaled.size_m), float(inertia_x), float(inertia_n)
 
 
 def _case_row(case) -> dict:
+    from aerostab.study.build import box_parameters, circular_flow
+
     study = case.study
     box = box_parameters(study.spacecraft)
     flow = circular_flow(
@@ -255,12 +282,12 @@ def _case_row(case) -> dict:
         float(flow["dynamic_pressure_Pa"][0]),
         float(flow["orbital_rate_rad_s"][0]),
     )
-    ratio = float(_RATIO(box["cp_offset_m"], *arguments))
+    ratio = float(_ratio(box["cp_offset_m"], *arguments))
     return dict(
         label=case.label,
         altitude_km=float(study.orbit.altitude_km),
         ratio_max_aero_to_max_gravity=ratio,
         relative_margin=box["relative_margin"],
-        relative_margin_boundary=float(_BOUNDARY(*arguments)),
+        relative_margin_boundary=float(_boundary(*arguments)),
         aero_dominates=ratio > 1.0,
     )

@@ -13,24 +13,31 @@ One jitted callable serves every case: ``horizon_s``, the integrator settings an
 in values (altitude, inertia, α0, rates, …) compile once.
 """
 
+import functools
 import math
 import sys
 
-import equinox as eqx
-import jax
 import numpy as np
 from tqdm import tqdm
 
-from aerostab import compilation
-from aerostab.dynamics import angle_of_attack_and_spin
-from aerostab.simulate import interpolate_history, simulate
-from aerostab.study.build import build_integrator, build_model, initial_state_vector
 from aerostab.study.errors import format_value
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 
-#: The only jitted simulation of this kind (reused across cases and studies of a process).
-_SIMULATE = compilation.filter_jit(simulate)
-_ALPHA_AND_SPIN = eqx.filter_jit(eqx.filter_vmap(angle_of_attack_and_spin, in_axes=(None, 0)))
+
+@functools.cache
+def _compiled():
+    """``(simulate, α and φ of many states)``: the only jitted simulation of this kind, reused across cases and
+    studies of a process (JAX is imported when a study runs, not when one is validated)."""
+    import equinox as eqx
+
+    from aerostab import compilation
+    from aerostab.dynamics import angle_of_attack_and_spin
+    from aerostab.simulate import simulate
+
+    return compilation.filter_jit(simulate), eqx.filter_jit(
+        eqx.filter_vmap(angle_of_attack_and_spin, in_axes=(None, 0))
+    )
+
 
 #: Keeping every step costs ~0.2 kB per step (state, rate, time); beyond this, use another kind.
 MAX_KEPT_STEPS = 4_000_000
@@ -131,16 +138,22 @@ class TrajectoryKind(StudyKind):
 
 
 def _run_case(study) -> dict:
+    import jax
+
+    from aerostab.simulate import interpolate_history
+    from aerostab.study.build import build_integrator, build_model, initial_state_vector
+
+    simulate, alpha_and_spin = _compiled()
     model = build_model(study)
     rates = study.initial.rates.deg_s
     y0 = initial_state_vector(model, study.initial, [rates.x, rates.y, rates.z])
     simulation = study.simulation
     integrator = build_integrator(simulation)
-    result = _SIMULATE(model, y0, float(simulation.horizon_s), integrator, keep_history=True)
+    result = simulate(model, y0, float(simulation.horizon_s), integrator, keep_history=True)
     result = jax.device_get(result)
     t_s = output_grid(float(simulation.horizon_s), float(simulation.output_step_s))
     dense = interpolate_history(result.history_t_s, result.history_state, result.history_rate, t_s)
-    alpha_rad, phi_rad = jax.device_get(_ALPHA_AND_SPIN(model, dense))
+    alpha_rad, phi_rad = jax.device_get(alpha_and_spin(model, dense))
     failed = bool(result.failed)
     failed_time_s = None
     if failed:
