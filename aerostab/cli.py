@@ -1,16 +1,28 @@
-"""Command line: ``aerostab run|validate|list`` (SPEC §10).
+"""Command line: ``aerostab run|validate|list``.
 
 Exit status: 0 done; 2 the study file or an option is wrong (every problem on stderr, one
-``dotted.key: what is wrong, got VALUE`` line each, nothing run or written); 1 an internal
-failure (a short message; ``--traceback`` shows the Python traceback); 130 interrupted
+``dotted.key: what is wrong, got VALUE`` line each, nothing run or written) — ``--out``
+included: a target that aerostab may not write or replace is refused before anything runs,
+with a line naming ``--out``; 1 an internal failure (a short message; ``--traceback`` shows
+the Python traceback), or a ``--out`` target that changed during the run so that it could not
+be replaced (the results are then kept beside it, the message says where); 130 interrupted
 (Ctrl-C), 143 terminated (SIGTERM) — in both cases the partial results folder is removed.
 
-First thing, the CLI turns on 64-bit floats, XLA's multi-output fusion and one CPU device per
-core (:func:`aerostab.compilation.configure_cpu_backend`; a device count or ``XLA_FLAGS`` set by
-the caller is kept), and JAX's persistent compilation cache, so that running a study again does
-not pay its compile time again. The cache directory is
-``$AEROSTAB_JAX_CACHE_DIR`` (default ``~/.cache/aerostab/jax``; set it to an empty string to
-turn the cache off); a cache that the calling process already configured is left alone.
+Where results go (:mod:`aerostab.results`): ``--out DIR`` (default ``results/<name>`` in the
+current directory) must not exist, be an empty folder, or be an earlier results folder of
+aerostab's; such a folder is replaced only with ``--overwrite``, and never when it holds files
+that aerostab did not write. ``--resume`` continues from ``.<name>.checkpoint`` beside the
+folder and, when that checkpoint exists, may replace an earlier results folder as
+``--overwrite`` does.
+
+The arguments are parsed before anything heavy is imported: ``--help``, ``--version``,
+``list`` and ``validate`` never configure JAX. For ``run`` only, the CLI turns on 64-bit
+floats, XLA's multi-output fusion and one CPU device per core
+(:func:`aerostab.compilation.configure_cpu_backend`; a device count or ``XLA_FLAGS`` set by the
+caller is kept), and JAX's persistent compilation cache, so that running a study again does
+not pay its compile time again. The cache directory is ``$AEROSTAB_JAX_CACHE_DIR`` (default
+``~/.cache/aerostab/jax``; set it to an empty string to turn the cache off); a cache that the
+calling process already configured is left alone.
 """
 
 import argparse
@@ -19,9 +31,10 @@ import signal
 import sys
 import traceback
 
-from aerostab.precision import enable_x64
-
 CACHE_ENV = "AEROSTAB_JAX_CACHE_DIR"
+
+#: The version shown when the package metadata cannot be read (a source tree not installed).
+FALLBACK_VERSION = "0.1.0"
 
 
 def configure_jax() -> None:
@@ -33,6 +46,7 @@ def configure_jax() -> None:
     import jax
 
     from aerostab.compilation import configure_cpu_backend
+    from aerostab.precision import enable_x64
 
     enable_x64()
     configure_cpu_backend()
@@ -44,9 +58,18 @@ def configure_jax() -> None:
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from aerostab import __version__
+def package_version() -> str:
+    """The installed version of aerostab, read from its metadata (the package is not imported)."""
+    import importlib.metadata
 
+    try:
+        return importlib.metadata.version("aerostab")
+    except importlib.metadata.PackageNotFoundError:
+        return FALLBACK_VERSION
+
+
+def build_parser() -> argparse.ArgumentParser:
+    __version__ = package_version()
     parser = argparse.ArgumentParser(
         prog="aerostab",
         description="Attitude dynamics studies of aerodynamically stabilised CubeSats.",
@@ -59,10 +82,23 @@ def build_parser() -> argparse.ArgumentParser:
     set_help = "override a key of the file before validation (VALUE is YAML; repeatable)"
     run = commands.add_parser("run", help="run a study and write its results folder")
     run.add_argument("study", metavar="STUDY.yaml")
-    run.add_argument("--out", metavar="DIR", help="results folder (default: results/<name>/ in the current directory)")
+    run.add_argument(
+        "--out",
+        metavar="DIR",
+        help="results folder (default: results/<name>/ in the current directory); must be new, empty, "
+        "or an earlier results folder of aerostab's (see --overwrite)",
+    )
+    run.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an earlier results folder at --out (never a folder holding files aerostab did not write)",
+    )
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="dotted.key=VALUE", help=set_help)
     run.add_argument(
-        "--resume", action="store_true", help="continue an interrupted Monte Carlo run from its checkpoint"
+        "--resume",
+        action="store_true",
+        help="continue an interrupted Monte Carlo run from its checkpoint (.<name>.checkpoint beside --out; "
+        "with that checkpoint there, an earlier results folder is replaced as with --overwrite)",
     )
     progress = run.add_mutually_exclusive_group()
     progress.add_argument("--progress", dest="progress", action="store_true", default=None, help="always show progress")
@@ -85,7 +121,10 @@ class Terminated(BaseException):
 def _print_study_error(error, stream) -> None:
     count = len(error.issues)
     where = f"{error.source}: " if error.source else ""
-    print(f"aerostab: {where}{count} problem{'s' if count != 1 else ''} in the study; nothing was run:", file=stream)
+    what = (
+        "with the options" if error.issues and all(line.startswith("--") for line in error.issues) else "in the study"
+    )
+    print(f"aerostab: {where}{count} problem{'s' if count != 1 else ''} {what}; nothing was run:", file=stream)
     for line in error.issues:
         print(line, file=stream)
 
@@ -112,6 +151,7 @@ def _command_run(args, argv) -> int:
             out=args.out,
             overrides=args.overrides,
             resume=args.resume,
+            overwrite=args.overwrite,
             progress=args.progress,
             command_line=["aerostab", *argv],
         )
@@ -140,11 +180,11 @@ def _command_validate(args) -> int:
 
 
 def _command_list() -> int:
-    from aerostab.environment import ATMOSPHERE_TABLES, load_table_atmosphere
-    from aerostab.spacecraft import PRESET_NOTES, PRESETS
+    from aerostab.environment.names import ATMOSPHERE_TABLES, EXPONENTIAL_ALTITUDE_RANGE_M, table_altitude_range_m
+    from aerostab.spacecraft_values import PRESET_NOTES, PRESETS
     from aerostab.study import KINDS
     from aerostab.study.errors import format_value
-    from aerostab.torques import TORQUES
+    from aerostab.torques.names import MAGNETIC_TORQUE_NAMES, TORQUE_NAMES
 
     def rows(items):
         width = max(len(name) for name, _ in items) + 2
@@ -165,23 +205,23 @@ def _command_list() -> int:
     print("\nAtmospheres (environment.atmosphere):")
     atmosphere_rows = []
     for index, name in enumerate(ATMOSPHERE_TABLES):
-        low, high = load_table_atmosphere(name).altitude_range_m
+        low, high = table_altitude_range_m(name)
         atmosphere_rows.append((name, f"table, {low / 1e3:g}-{high / 1e3:g} km" + (" (default)" if index == 0 else "")))
-    atmosphere_rows.append(("exponential", "{model: exponential, rho0_kg_m3, h0_km, scale_height_km}, 100-2000 km"))
+    low, high = EXPONENTIAL_ALTITUDE_RANGE_M
+    atmosphere_rows.append(
+        ("exponential", f"{{model: exponential, rho0_kg_m3, h0_km, scale_height_km}}, {low / 1e3:g}-{high / 1e3:g} km")
+    )
     rows(atmosphere_rows)
     print("\nTorques (environment.torques):")
-    torque_rows = [(name, (cls.__doc__ or "").strip().splitlines()[0]) for name, cls in TORQUES.items()]
-    torque_rows += [
-        ("hysteresis_rods", "hysteresis rods of the `rods` section (kinds bdot, hysteresis); needs a magnetic field"),
-        ("residual_dipole", "constant body dipole `environment.residual_dipole_A_m2`; needs a magnetic field"),
-    ]
-    rows(torque_rows)
+    rows([*TORQUE_NAMES.items(), *MAGNETIC_TORQUE_NAMES.items()])
     return 0
 
 
 def main(argv=None) -> int:
-    """Entry point of the ``aerostab`` console script; returns the exit status."""
-    configure_jax()
+    """Entry point of the ``aerostab`` console script; returns the exit status.
+
+    Parses first: only ``run`` configures (and imports) JAX.
+    """
     from_command_line = argv is None
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -190,7 +230,11 @@ def main(argv=None) -> int:
     except SystemExit as exit_:  # argparse: usage errors exit 2, --help/--version exit 0
         return int(exit_.code or 0)
 
-    from aerostab.study import StudyError
+    if args.command == "run":
+        configure_jax()  # before the study modules are imported (and before any array exists)
+
+    from aerostab.results import OutChangedError
+    from aerostab.study.errors import StudyError
 
     try:
         if args.command == "run":
@@ -214,6 +258,9 @@ def main(argv=None) -> int:
             sys.stderr.flush()
             os._exit(status)
         return status
+    except OutChangedError as error:
+        print(f"aerostab: {error}", file=sys.stderr)
+        return 1
     except Exception as error:  # noqa: BLE001 - the CLI's last line of defence
         print(f"aerostab: internal error: {type(error).__name__}: {error}", file=sys.stderr)
         if args.traceback:

@@ -179,13 +179,16 @@ def test_failure_inside_the_run_exits_1_and_leaves_no_folder(tmp_path, good_file
 
 
 def test_failure_keeps_a_previous_result(tmp_path, good_file, monkeypatch, capsys):
-    out = tmp_path / "out"
+    out = tmp_path / "out"  # an earlier results folder, which --overwrite may replace
     out.mkdir()
+    provenance = '{"aerostab_version": "0.1.0", "files": ["provenance.json", "summary.json"]}'
+    (out / "provenance.json").write_text(provenance)
     (out / "summary.json").write_text("{}")
     monkeypatch.setattr(trajectory, "_run_case", _boom)
-    assert cli.main(["--traceback", "run", str(good_file), "--out", str(out)]) == 1
+    assert cli.main(["--traceback", "run", str(good_file), "--out", str(out), "--overwrite"]) == 1
     assert "Traceback" in capsys.readouterr().err
-    assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["provenance.json", "summary.json"]
+    assert (out / "provenance.json").read_text() == provenance and (out / "summary.json").read_text() == "{}"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["good.yaml", "out"]
 
 

@@ -1,10 +1,14 @@
-"""Running a study: validate everything, run the kind, write a complete results folder.
+"""Running a study: validate everything, check where it writes, run the kind, write a complete results folder.
 
-:func:`run_study` is what ``aerostab run`` does, callable from Python.
+:func:`run_study` is what ``aerostab run`` does, callable from Python. Before the kind runs
+(before any JAX work), the study is validated and its results folder checked
+(:func:`aerostab.results.check_out_dir`): aerostab never replaces a folder it did not write,
+and replaces an earlier results folder only with ``overwrite=True`` (``--overwrite``).
 """
 
 import dataclasses
 import datetime
+import shutil
 import sys
 import time
 from collections.abc import Iterable, Mapping
@@ -13,8 +17,16 @@ from typing import Any
 
 import numpy as np
 
-from aerostab.precision import require_x64
-from aerostab.results import ResultsFolder, provenance, write_json, write_table, write_yaml
+from aerostab.results import (
+    ResultsFolder,
+    check_out_dir,
+    checkpoint_dir,
+    provenance,
+    write_json,
+    write_table,
+    write_yaml,
+    written_files,
+)
 from aerostab.study.kinds import RunContext
 from aerostab.study.loader import ResolvedStudy, load_study
 
@@ -54,6 +66,7 @@ def run_study(
     overrides: Iterable[str] = (),
     resume: bool = False,
     *,
+    overwrite: bool = False,
     progress: bool | None = None,
     command_line=None,
 ) -> StudyRun:
@@ -62,26 +75,42 @@ def run_study(
     Args:
         path_or_mapping: a study YAML file, or a mapping with the same content.
         out: results folder; ``None`` → ``results/<name>`` relative to the current directory,
-            for a file and for a mapping alike (exactly what ``aerostab run`` does).
+            for a file and for a mapping alike (exactly what ``aerostab run`` does). It must
+            not exist, be an empty folder, or be an earlier results folder of aerostab's
+            (replaced only with ``overwrite``); anything else is refused before the run.
         overrides: ``--set`` strings ``"dotted.key=VALUE"`` (VALUE parsed as YAML).
-        resume: continue an interrupted run from its checkpoint (kinds that checkpoint).
+        resume: continue an interrupted run from its checkpoint ``.<name>.checkpoint`` beside
+            the folder (kinds that checkpoint). When that checkpoint exists, the run may
+            replace an earlier results folder as with ``overwrite`` (the interrupted run was
+            allowed to write there).
+        overwrite: replace an earlier results folder of aerostab's at ``out`` (``--overwrite``);
+            never a folder holding files that aerostab did not write.
         progress: tqdm progress bars on stderr; ``None`` shows them only on a terminal.
         command_line: recorded in provenance.json (the CLI passes its argv).
 
     Raises:
-        StudyError: the study or an option is wrong (nothing has been written).
+        StudyError: the study, an option or ``out`` is wrong (nothing has been run or written).
         PrecisionError: JAX is in 32-bit mode (call :func:`aerostab.enable_x64` first).
+        OutChangedError: ``out`` changed during the run so that it may not be replaced; the
+            results were kept beside it (the error says where).
     """
+    from aerostab.precision import require_x64  # imports JAX
+
     start_utc = datetime.datetime.now(datetime.UTC)
     start = time.perf_counter()
-    require_x64()
     overrides = tuple(overrides)
     study = load_study(path_or_mapping, overrides)
-    final_dir = (Path(out) if out is not None else default_out_dir(study.name)).absolute()
-    checkpoint_dir = final_dir.parent / f".{final_dir.name}.checkpoint"
-    with ResultsFolder(final_dir) as folder:
+    if out is None:
+        target, label = default_out_dir(study.name), f"--out {default_out_dir(study.name)} (the default)"
+    else:
+        target, label = out, None
+    check = check_out_dir(target, overwrite=overwrite, resume=resume, study_file=study.source, label=label)
+    require_x64()
+    final_dir = check.final_dir
+    checkpoints = checkpoint_dir(final_dir)
+    with ResultsFolder(final_dir, overwrite=check.overwrite, label=check.label) as folder:
         context = RunContext(
-            out_dir=folder.path, final_dir=final_dir, checkpoint_dir=checkpoint_dir, resume=resume, progress=progress
+            out_dir=folder.path, final_dir=final_dir, checkpoint_dir=checkpoints, resume=resume, progress=progress
         )
         outputs = study.kind.run(study.cases, context)
         for file_name, columns in outputs.tables.items():
@@ -104,14 +133,18 @@ def run_study(
                 command_line=command_line if command_line is not None else ["python", *sys.argv],
                 study_source=study.source,
                 overrides=overrides,
-                extra={"entry": "cli" if command_line is not None else "python", "resume": resume},
+                extra={
+                    "entry": "cli" if command_line is not None else "python",
+                    "resume": resume,
+                    "overwrite": bool(overwrite),
+                    # what aerostab wrote: a later --overwrite deletes these and refuses anything else
+                    "files": sorted({*written_files(folder.path), "provenance.json", "summary.json"}),
+                },
             ),
         )
         write_json(folder.path / "summary.json", summary)
-    if checkpoint_dir.exists():
-        import shutil
-
-        shutil.rmtree(checkpoint_dir, ignore_errors=True)
+    if checkpoints.is_dir() and not checkpoints.is_symlink():
+        shutil.rmtree(checkpoints, ignore_errors=True)
     return StudyRun(summary=summary, arrays=outputs.arrays, out_dir=final_dir, study=study)
 
 
