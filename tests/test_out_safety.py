@@ -13,6 +13,7 @@ import os
 import stat
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -383,6 +384,32 @@ def test_stale_partial_folders_of_dead_processes_are_removed(tmp_path, study_fil
     assert (tmp_path / "out" / "summary.json").exists()
 
 
+def test_partial_folder_of_a_killed_run_is_removed_by_the_next_run(tmp_path, study_file, capsys):
+    study_file.write_text(STUDY.replace("horizon_s: 120", "horizon_s: 54000"))  # long enough to be caught
+    out = tmp_path / "out"
+    env = {**os.environ, "AEROSTAB_JAX_CACHE_DIR": ""}
+    command = [sys.executable, "-m", "aerostab.cli", "run", str(study_file), "--out", str(out), "--no-progress"]
+    process = subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    partial = tmp_path / f".out.partial-{process.pid}"
+    try:
+        deadline, seen = time.monotonic() + 240, 0
+        while seen < 2 and process.poll() is None and time.monotonic() < deadline:
+            seen = seen + 1 if partial.exists() else 0  # twice in a row: the run's folder, not the probe
+            time.sleep(0.1)
+    finally:
+        process.kill()  # SIGKILL: no clean-up can run
+        process.wait()
+    if not partial.exists():
+        pytest.skip(f"the run ended before its partial folder was seen (status {process.returncode})")
+    assert not out.exists()
+
+    study_file.write_text(STUDY)
+    assert cli.main(["run", str(study_file), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert not partial.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["my.yaml", "out"]
+
+
 def test_stale_old_folder_is_put_back_when_its_results_folder_is_missing(tmp_path):
     dead = dead_pid()
     old = fake_results(tmp_path / f".out.old-{dead}")
@@ -421,19 +448,8 @@ for path in sorted(Path(sys.argv[1]).glob("*.yaml")):
 """
 
 
-def _jax_free_import() -> bool:
-    done = subprocess.run(
-        [sys.executable, "-c", "import sys, aerostab.study.loader; sys.exit('jax' in sys.modules)"],
-        capture_output=True,
-        timeout=120,
-        check=False,
-    )
-    return done.returncode == 0
-
-
 def test_help_list_and_validate_do_not_import_jax(tmp_path):
-    if not _jax_free_import():
-        pytest.xfail("aerostab's study modules still import JAX (their JAX-free import has not landed)")
+    """What keeps them fast (well under a second, against 6-7 s when JAX was configured first)."""
     done = subprocess.run(
         [sys.executable, "-c", _NO_JAX, str(REPO / "studies")],
         cwd=tmp_path,
