@@ -16,7 +16,8 @@ folder and, when that checkpoint exists, may replace an earlier results folder a
 ``--overwrite`` does.
 
 The arguments are parsed before anything heavy is imported: ``--help``, ``--version``,
-``list`` and ``validate`` never configure JAX. For ``run`` only, the CLI turns on 64-bit
+``list`` and ``validate`` never configure JAX. For ``run`` only, once the study validated and
+``--out`` passed its checks (so that a refusal costs no JAX start-up), the CLI turns on 64-bit
 floats, XLA's multi-output fusion and one CPU device per core
 (:func:`aerostab.compilation.configure_cpu_backend`; a device count or ``XLA_FLAGS`` set by the
 caller is kept), and JAX's persistent compilation cache, so that running a study again does
@@ -154,6 +155,7 @@ def _command_run(args, argv) -> int:
             overwrite=args.overwrite,
             progress=args.progress,
             command_line=["aerostab", *argv],
+            before_run=configure_jax,  # once the study and --out passed: a refusal costs no JAX start-up
         )
     finally:
         if previous in (signal.SIG_DFL, None):
@@ -220,7 +222,8 @@ def _command_list() -> int:
 def main(argv=None) -> int:
     """Entry point of the ``aerostab`` console script; returns the exit status.
 
-    Parses first: only ``run`` configures (and imports) JAX.
+    Parses first: only ``run`` configures (and imports) JAX, once its study and ``--out`` passed
+    their checks.
     """
     from_command_line = argv is None
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -229,9 +232,6 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exit_:  # argparse: usage errors exit 2, --help/--version exit 0
         return int(exit_.code or 0)
-
-    if args.command == "run":
-        configure_jax()  # before the study modules are imported (and before any array exists)
 
     from aerostab.results import OutChangedError
     from aerostab.study.errors import StudyError

@@ -434,22 +434,27 @@ import sys
 from pathlib import Path
 from aerostab.cli import main
 
-def check(argv):
+def check(argv, expected=0):
     status = main(argv)
-    assert status == 0, (argv, status)
+    assert status == expected, (argv, status)
     assert "jax" not in sys.modules, f"{argv} imported jax"
 
 check(["--help"])
 check(["--version"])
 check(["run", "--help"])
 check(["list"])
-for path in sorted(Path(sys.argv[1]).glob("*.yaml")):
+studies = sorted(Path(sys.argv[1]).glob("*.yaml"))
+for path in studies:
     check(["validate", str(path)])
+Path("notes.txt").write_text("mine")
+check(["run", str(studies[0]), "--out", "notes.txt"], expected=2)  # a refusal costs no JAX start-up
+assert Path("notes.txt").read_text() == "mine"
 """
 
 
 def test_help_list_and_validate_do_not_import_jax(tmp_path):
-    """What keeps them fast (well under a second, against 6-7 s when JAX was configured first)."""
+    """What keeps them fast (well under a second, against 6-7 s when JAX was configured first);
+    a run refused for its --out does not start JAX either."""
     done = subprocess.run(
         [sys.executable, "-c", _NO_JAX, str(REPO / "studies")],
         cwd=tmp_path,

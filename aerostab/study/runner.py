@@ -69,6 +69,7 @@ def run_study(
     overwrite: bool = False,
     progress: bool | None = None,
     command_line=None,
+    before_run=None,
 ) -> StudyRun:
     """Validate and run a study; write its results folder; return summary, arrays and folder.
 
@@ -87,6 +88,9 @@ def run_study(
             never a folder holding files that aerostab did not write.
         progress: tqdm progress bars on stderr; ``None`` shows them only on a terminal.
         command_line: recorded in provenance.json (the CLI passes its argv).
+        before_run: called without arguments once the study and ``out`` passed their checks,
+            before JAX is imported (the CLI configures JAX there, so that a refusal costs no
+            JAX start-up).
 
     Raises:
         StudyError: the study, an option or ``out`` is wrong (nothing has been run or written).
@@ -94,8 +98,6 @@ def run_study(
         OutChangedError: ``out`` changed during the run so that it may not be replaced; the
             results were kept beside it (the error says where).
     """
-    from aerostab.precision import require_x64  # imports JAX
-
     start_utc = datetime.datetime.now(datetime.UTC)
     start = time.perf_counter()
     overrides = tuple(overrides)
@@ -105,6 +107,10 @@ def run_study(
     else:
         target, label = out, None
     check = check_out_dir(target, overwrite=overwrite, resume=resume, study_file=study.source, label=label)
+    if before_run is not None:
+        before_run()
+    from aerostab.precision import require_x64  # imports JAX
+
     require_x64()
     final_dir = check.final_dir
     checkpoints = checkpoint_dir(final_dir)
