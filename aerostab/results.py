@@ -299,7 +299,11 @@ def check_out_dir(out, *, overwrite: bool = False, resume: bool = False, study_f
     label = label or f"--out {out}"
     if out is None or not str(out).strip():
         raise _study_error([f"--out {str(out or '')!r}: empty; give the results folder a name"])
-    final = Path(os.path.abspath(os.fspath(out)))
+    try:
+        final = Path(os.path.abspath(os.fspath(out)))
+        cwd = Path.cwd().resolve()
+    except OSError as error:  # the current folder was deleted under the shell
+        raise _study_error([f"{label}: the current folder cannot be read ({error.strerror})"]) from None
     if final.parent == final:
         raise _study_error([f"{label}: is the root of the file system; choose a new folder such as results/NAME"])
 
@@ -323,7 +327,6 @@ def check_out_dir(out, *, overwrite: bool = False, resume: bool = False, study_f
             ]
         )
 
-    cwd = Path.cwd().resolve()
     resolved = final.resolve()
     if resolved == cwd or resolved in cwd.parents:
         where = "the current folder" if resolved == cwd else "a folder holding the current folder"
