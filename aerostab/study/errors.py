@@ -50,7 +50,12 @@ def format_value(value, limit: int = 80) -> str:
 
 
 def format_number(value) -> str:
-    return format_value(float(value)) if isinstance(value, int | float) else str(value)
+    """A bound as a reader wants it: ``100``, ``0.0001``, ``3.94e+14``, ``9223372036854775807``."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return str(value)
+    if isinstance(value, int):
+        return str(value)
+    return format_value(value) if abs(value) < 1e6 else f"{value:.10g}"
 
 
 def range_text(field: FieldInfo | None) -> str | None:

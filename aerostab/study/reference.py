@@ -12,6 +12,7 @@ from typing import Literal
 from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
+from aerostab.study import limits
 from aerostab.study.errors import range_text, unwrap_annotation
 from aerostab.study.kinds import KINDS
 from aerostab.study.schema import (
@@ -246,6 +247,20 @@ def _sections_taken(kind) -> str:
     return f"Takes the common section{plural} {', '.join(names)}; any other common section is an error.\n\n"
 
 
+def limits_doc() -> str:
+    """The section on what a study may ask of the machine (:mod:`aerostab.study.limits`)."""
+    return f"""## Limits
+
+Before anything runs, each study kind estimates what its cases ask of the machine: the
+integration steps summed over every realisation of every case (lane-steps), the memory the run
+keeps (samples, records, kept steps) and the rows of its tables. A study beyond
+{limits.WORK_LIMIT_LANE_STEPS:.0e} lane-steps (hours to days of CPU time), {limits.TABLE_ROWS_LIMIT:.0e} table rows
+or half of the machine's memory is refused with the estimate, naming the key that drives it,
+unless the top level says `{limits.CONFIRM_KEY}: true`. A study that would keep more than all of the
+machine's memory is refused whatever it says.
+"""
+
+
 def generate() -> str:
     """The whole reference document (Markdown)."""
     parts = [INTRO, "## Top level\n\n" + table(_top_level_rows(StudyBase))]
@@ -269,6 +284,7 @@ def generate() -> str:
                     section_doc(f"`initial.rates` with `law: {law}`", law_model, level="###", prefix="initial.rates.")
                 )
     parts.append(CASES_DOC)
+    parts.append(limits_doc())
     kind_parts = ["## Study kinds\n"]
     for kind in KINDS.values():
         text = f"### `{kind.name}`\n\n{kind.description[0].upper()}{kind.description[1:]}.\n\n"

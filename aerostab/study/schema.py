@@ -130,7 +130,7 @@ def option(
 class Section(BaseModel):
     """A study section: unknown keys are errors, types are strict, numbers finite."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=False)
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=True)
 
 
 def _custom(message: str):
@@ -138,21 +138,31 @@ def _custom(message: str):
 
 
 def _finite_number(value) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, int | float):
         raise _custom("must be a finite number")
-    return float(value)
+    try:
+        number = float(value)  # an int beyond float's range raises OverflowError
+    except OverflowError:
+        raise _custom("must be a finite number") from None
+    if not math.isfinite(number):
+        raise _custom("must be a finite number")
+    return number
+
+
+#: Sides of the box [m] that the schema accepts: from a PocketQube's 5 cm down to 1 cm, up to 100 m.
+SIDE_RANGE_M = (0.01, 100.0)
 
 
 def _vector3_positive(value):
-    """Three positive lengths [l, b_y, b_z] (a list or tuple)."""
-    message = "must be a list of three positive lengths [l, b, b] in m"
+    """Three lengths [l, b_y, b_z] in :data:`SIDE_RANGE_M` (a list or tuple)."""
+    message = f"must be a list of three lengths [l, b, b] between {SIDE_RANGE_M[0]:g} and {SIDE_RANGE_M[1]:g} m"
     if not isinstance(value, list | tuple) or len(value) != 3:
         raise _custom(message)
     try:
         numbers = [_finite_number(v) for v in value]
     except PydanticCustomError:
         raise _custom(message) from None
-    if any(v <= 0 for v in numbers):
+    if not all(SIDE_RANGE_M[0] <= v <= SIDE_RANGE_M[1] for v in numbers):
         raise _custom(message)
     return numbers
 
@@ -197,11 +207,17 @@ def _epoch(value):
             epoch_datetime(text)
         except ValueError:
             raise _custom(message) from None
-    elif isinstance(value, int | float) and math.isfinite(value):
-        text = float(value)
+    elif isinstance(value, int | float):
+        year = _finite_number(value)
+        if not EPOCH_MIN.year <= year <= EPOCH_MAX.year:
+            raise _custom(f"must be a decimal year between {EPOCH_MIN.year} and {EPOCH_MAX.year} (IGRF-14's span)")
+        text = year
     else:
         raise _custom(message)
-    moment = epoch_datetime(text)
+    try:
+        moment = epoch_datetime(text)
+    except (ValueError, OverflowError):
+        raise _custom(message) from None
     if not EPOCH_MIN <= moment <= EPOCH_MAX:
         raise _custom("must be between 1900-01-01 and 2030-01-01 (the span of the IGRF-14 coefficients)")
     return text
@@ -239,6 +255,9 @@ def _grid_problem(low: float, high: float, step: float) -> str | None:
         return "max must be at least min"
     if step <= 0:
         return "step must be greater than 0"
+    intervals = (high - low) / step  # may overflow to inf (step 5e-324): compare before counting
+    if not intervals < MAX_GRID_POINTS:
+        return f"(max - min)/step must give at most {MAX_GRID_POINTS} points, got {intervals:.3g} steps"
     if grid_count(low, high, step) > MAX_GRID_POINTS:
         return f"(max - min)/step must give at most {MAX_GRID_POINTS} points"
     return None
@@ -318,6 +337,15 @@ ValuesOrRange = Annotated[
 ]
 
 
+def grid_size(spec, triple: bool = False) -> int:
+    """How many values a :data:`ValuesOrRange` (``triple=False``) or :data:`RangeTriple` field holds."""
+    if isinstance(spec, GridRange):
+        return grid_count(spec.min, spec.max, spec.step)
+    if triple:
+        return grid_count(*spec)
+    return len(spec)
+
+
 def grid_values(spec, triple: bool = False):
     """The values of a :data:`ValuesOrRange` (``triple=False``) or :data:`RangeTriple` field, as a numpy array."""
     if isinstance(spec, GridRange):
@@ -346,7 +374,11 @@ class SpacecraftSection(Section):
         default_text="preset's",
     )
     mass_kg: float | None = option(
-        None, gt=0, description="Mass (enters the orbit decay only).", default_text="preset's"
+        None,
+        ge=0.01,
+        le=1e5,
+        description="Mass (enters the orbit decay only). Range: a 10 g chip-satellite to a 100 t station.",
+        default_text="preset's",
     )
     inertia_kg_m2: Inertia | None = option(
         None,
@@ -365,7 +397,9 @@ class SpacecraftSection(Section):
     drag_coefficient: float | None = option(
         None,
         gt=0,
-        description="Free-molecular drag coefficient c0 (2.2: totally inelastic impact).",
+        le=5,
+        description="Free-molecular drag coefficient c0 (2.2: totally inelastic impact; free-molecular values lie "
+        "between about 2 and 4).",
         default_text="preset's (2.2)",
     )
 
@@ -381,9 +415,18 @@ class OrbitSection(Section):
     inclination_deg: float = option(51.6, ge=0, le=180, description="Inclination (51.6°: ISS deployment).")
     raan_deg: float = option(0.0, ge=-360, le=360, description="Right ascension of the ascending node.")
     decay: bool = option(False, description="Let the altitude decay by drag while the attitude evolves.")
-    mu_m3_s2: float = option(EARTH_MU_M3_S2, gt=0, description="Earth's gravitational parameter μ.")
+    mu_m3_s2: float = option(
+        EARTH_MU_M3_S2,
+        ge=3.94e14,
+        le=4.03e14,
+        description="Earth's gravitational parameter μ, within about 1 % of 3.986e14 (the atmosphere and field "
+        "models are the Earth's).",
+    )
     earth_radius_km: float = option(
-        EARTH_RADIUS_M / 1e3, gt=0, description="Earth's radius R_E (6371 km: the paper's mean radius)."
+        EARTH_RADIUS_M / 1e3,
+        ge=6350,
+        le=6400,
+        description="Earth's radius R_E (6371 km: the paper's mean radius; polar 6356.8, equatorial 6378.1 km).",
     )
     epoch: Epoch = option(
         "2026-01-01",
@@ -423,9 +466,13 @@ class ExponentialAtmosphereSection(Section):
     """``ρ = ρ0·exp(−(H − H0)/H_s)`` (SPEC §2), valid from 100 to 2000 km."""
 
     model: Literal["exponential"] = option(description="Selects the exponential model.")
-    rho0_kg_m3: float = option(gt=0, description="Density ρ0 at the reference altitude H0.")
-    h0_km: float = option(ge=0, description="Reference altitude H0.")
-    scale_height_km: float = option(gt=0, description="Density scale height H_s.")
+    rho0_kg_m3: float = option(
+        gt=0, le=1.3, description="Density ρ0 at the reference altitude H0 (at most sea level's 1.225 kg/m³)."
+    )
+    h0_km: float = option(ge=0, le=2000, description="Reference altitude H0.")
+    scale_height_km: float = option(
+        ge=1, le=1000, description="Density scale height H_s (about 6-100 km from 100 to 1000 km altitude)."
+    )
 
 
 def _atmosphere_tag(value):
@@ -485,12 +532,25 @@ class EnvironmentSection(Section):
         return torques
 
 
+#: Largest body rate [°/s] a study may give (2.8 turns per second, beyond any tip-off or tumble after
+#: separation: deployers give a few °/s, a failed separation some 100 °/s).
+MAX_RATE_DEG_S = 1000.0
+
+
 class SigmaAxes(Section):
     """Per-axis 3σ of the normal law; defaults: the deployer of the paper's Fig. 3."""
 
-    x: float = option(0.5, ge=0, description="3σ about body x (roll).")
-    y: float = option(2.5, ge=0, description="3σ about body y.")
-    z: float = option(2.5, ge=0, description="3σ about body z.")
+    x: float = option(0.5, ge=0, le=MAX_RATE_DEG_S, description="3σ about body x (roll).")
+    y: float = option(2.5, ge=0, le=MAX_RATE_DEG_S, description="3σ about body y.")
+    z: float = option(2.5, ge=0, le=MAX_RATE_DEG_S, description="3σ about body z.")
+
+
+class RateAxes(Section):
+    """Body rates per axis [°/s]."""
+
+    x: float = option(0.0, ge=-MAX_RATE_DEG_S, le=MAX_RATE_DEG_S, description="Rate about body x (roll).")
+    y: float = option(0.0, ge=-MAX_RATE_DEG_S, le=MAX_RATE_DEG_S, description="Rate about body y.")
+    z: float = option(0.0, ge=-MAX_RATE_DEG_S, le=MAX_RATE_DEG_S, description="Rate about body z.")
 
 
 _FRAME_DESCRIPTION = "Rates relative to the orbital frame (default) or to inertial space."
@@ -509,8 +569,10 @@ class RayleighRates(Section):
 
     law: Literal["rayleigh"] = option(description="Rayleigh transverse magnitude, random direction.")
     frame: RatesFrame = option("orbital", description=_FRAME_DESCRIPTION)
-    sigma_deg_s: float = option(ge=0, description="Rayleigh scale σ of the transverse rate magnitude.")
-    roll_deg_s: float = option(0.0, description="Fixed roll rate ω_x.")
+    sigma_deg_s: float = option(
+        ge=0, le=MAX_RATE_DEG_S, description="Rayleigh scale σ of the transverse rate magnitude."
+    )
+    roll_deg_s: float = option(0.0, ge=-MAX_RATE_DEG_S, le=MAX_RATE_DEG_S, description="Fixed roll rate ω_x.")
 
 
 class UniformRates(Section):
@@ -518,8 +580,8 @@ class UniformRates(Section):
 
     law: Literal["uniform"] = option(description="Uniform transverse magnitude, random direction.")
     frame: RatesFrame = option("orbital", description=_FRAME_DESCRIPTION)
-    max_deg_s: float = option(ge=0, description="Upper bound of the transverse rate magnitude.")
-    roll_deg_s: float = option(0.0, description="Fixed roll rate ω_x.")
+    max_deg_s: float = option(ge=0, le=MAX_RATE_DEG_S, description="Upper bound of the transverse rate magnitude.")
+    roll_deg_s: float = option(0.0, ge=-MAX_RATE_DEG_S, le=MAX_RATE_DEG_S, description="Fixed roll rate ω_x.")
 
 
 class FixedRates(Section):
@@ -527,7 +589,7 @@ class FixedRates(Section):
 
     law: Literal["fixed"] = option(description="Given values.")
     frame: RatesFrame = option("orbital", description=_FRAME_DESCRIPTION)
-    deg_s: Axes = option(default_factory=Axes, description="Body rates per axis.")
+    deg_s: RateAxes = option(default_factory=RateAxes, description="Body rates per axis.")
 
 
 class TumblingRates(Section):
@@ -535,7 +597,9 @@ class TumblingRates(Section):
 
     law: Literal["tumbling"] = option(description="Given magnitude, fixed or random direction.")
     frame: RatesFrame = option("orbital", description=_FRAME_DESCRIPTION)
-    magnitude_deg_s: float = option(ge=0, le=1000, description="|ω0|, the magnitude of the initial body rates.")
+    magnitude_deg_s: float = option(
+        ge=0, le=MAX_RATE_DEG_S, description="|ω0|, the magnitude of the initial body rates."
+    )
     direction: Literal["fixed", "random"] = option(
         "fixed",
         description="`fixed`: along `axis`; `random`: uniform on the unit sphere, drawn per realisation "
@@ -582,10 +646,16 @@ class InitialSection(Section):
     )
 
 
+#: Longest simulated time [s]: a Julian year (orbits of these satellites decay within weeks to years).
+MAX_HORIZON_S = 365.25 * 86400.0
+
+
 class SimulationSection(Section):
     """Integration settings (see docs/integrator.md)."""
 
-    horizon_s: float = option(5400.0, gt=0, description="Simulated time (5400 s: about one orbit).")
+    horizon_s: float = option(
+        5400.0, gt=0, le=MAX_HORIZON_S, description="Simulated time (5400 s: about one orbit; at most a year)."
+    )
     method: Literal["rk4", "tsit5"] = option(
         "rk4",
         description=(
@@ -594,10 +664,12 @@ class SimulationSection(Section):
             "and below, e.g. h = 12 s for 1e-4°)."
         ),
     )
-    step_s: float = option(0.5, gt=0, description="Nominal step h; steps are shortened to land on face crossings.")
+    step_s: float = option(
+        0.5, ge=1e-4, le=600, description="Nominal step h; steps are shortened to land on face crossings."
+    )
     output_step_s: float = option(
         1.0,
-        gt=0,
+        ge=1e-3,
         description="Spacing of the tabulated output; α_max is the maximum over the motion itself, not over this grid.",
     )
     locate_face_crossings: bool = option(
@@ -605,14 +677,25 @@ class SimulationSection(Section):
     )
 
 
+#: Most realisations per case (10⁹: the samples alone then take some 40 GB).
+MAX_REALISATIONS = 10**9
+#: Largest seed: jax.random.key takes a signed 64-bit integer.
+MAX_SEED = 2**63 - 1
+#: Most realisations in one vmapped chunk (2²⁰: some hundred MB of states per chunk).
+MAX_CHUNK_SIZE = 2**20
+
+
 class MonteCarloSection(Section):
     """Ensemble settings (used by the Monte Carlo kinds)."""
 
-    realisations: int = option(1000, ge=1, description="Number of realisations per case.")
-    seed: int = option(1, ge=0, description="Seed of the study's random streams (jax.random.key(seed)).")
+    realisations: int = option(1000, ge=1, le=MAX_REALISATIONS, description="Number of realisations per case.")
+    seed: int = option(
+        1, ge=0, le=MAX_SEED, description="Seed of the study's random streams (jax.random.key(seed), a 64-bit integer)."
+    )
     chunk_size: int | None = option(
         None,
         ge=1,
+        le=MAX_CHUNK_SIZE,
         description="Realisations per vmapped chunk (and per checkpoint); results do not depend on it.",
         default_text="chosen from a memory budget",
     )
@@ -630,6 +713,12 @@ class StudyHeader(Section):
     )
     kind: str = option(description="Study kind (see `aerostab list`).", range_text="a registered kind")
     description: str = option("", description="Free text, copied into the results.")
+    confirm_large_run: bool = option(
+        False,
+        description="Run a study whose estimated work, table rows or memory exceed the limits that otherwise refuse "
+        "it before it starts (docs/study-reference.md, 'Limits'); a study beyond this machine's memory is refused "
+        "regardless.",
+    )
 
     @field_validator("name")
     @classmethod

@@ -52,12 +52,20 @@ from aerostab.montecarlo.statistics import (
 )
 from aerostab.study.errors import format_value
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
+from aerostab.study.limits import SizeEstimate, padded
 from aerostab.study.schema import Section, option
 
 QUANTILES = ("0.5", "0.9", "0.95", "0.99")
 #: α grid of alpha_max_cdf_curves.csv [deg].
 CURVE_GRID_DEG = np.linspace(0.0, 180.0, 721)
 DKW_CONFIDENCE = 0.95
+
+#: Bytes kept per realisation: α_max, its time, the three sampled rates, the failed flag and their copies.
+SAMPLE_BYTES = 96
+#: Working memory of one lane of a chunk [bytes] (aerostab.montecarlo.ensemble.BYTES_PER_REALISATION).
+CHUNK_BYTES_PER_LANE = 8 * 4 * 214
+#: Lanes of a chunk when montecarlo.chunk_size is not given (aerostab.montecarlo.ensemble.DEFAULT_MAX_CHUNK_SIZE).
+DEFAULT_CHUNK_LANES = 4096
 
 
 @functools.cache
@@ -267,6 +275,24 @@ class AlphaMaxCdfKind(StudyKind):
             elif rates.max_deg_s <= 0:
                 issues.append(("initial.rates.max_deg_s", "must be greater than 0 for law (12), got 0"))
         return issues
+
+    def size_estimate(self, cases) -> SizeEstimate:
+        """Lane-steps ``realisations × horizon/step`` (padded to whole chunks), the samples and one chunk's states."""
+        total = SizeEstimate(
+            drivers={"work": "montecarlo.realisations", "memory": "montecarlo.realisations", "rows": "cases"}
+        )
+        for case in cases:
+            study = case.study
+            montecarlo, simulation = study.montecarlo, study.simulation
+            lanes = padded(montecarlo.realisations, montecarlo.chunk_size)
+            steps = math.ceil(simulation.horizon_s / simulation.step_s)
+            chunk = montecarlo.chunk_size or min(montecarlo.realisations, DEFAULT_CHUNK_LANES)
+            total += SizeEstimate(
+                lane_steps=float(lanes) * steps,
+                memory_bytes=float(montecarlo.realisations) * SAMPLE_BYTES + float(chunk) * CHUNK_BYTES_PER_LANE,
+                table_rows=len(CURVE_GRID_DEG) + 1,
+            )
+        return total
 
     def run(self, cases, context: RunContext) -> KindOutputs:
         per_case = [_run_case(index, case, context) for index, case in enumerate(cases)]

@@ -15,6 +15,7 @@ from typing import Any
 
 from pydantic import create_model
 
+from aerostab.study.limits import SizeEstimate
 from aerostab.study.schema import COMMON_SECTIONS, Section, StudyBase, StudyHeader, option
 
 
@@ -128,6 +129,12 @@ class StudyKind:
         """Checks across the validated cases (:class:`aerostab.study.loader.ResolvedCase`), e.g.
         that a kind which computes one table has one case; (path, message) pairs."""
         return []
+
+    def size_estimate(self, cases) -> SizeEstimate:
+        """What the validated cases ask of the machine (:mod:`aerostab.study.limits`): work, memory, rows.
+
+        The default is nothing; kinds that integrate or write large tables say how much."""
+        return SizeEstimate()
 
     def single_case_issues(self, cases, instead: str) -> list[tuple[str, str]]:
         """For kinds that compute one table from one case: an issue when there are several.

@@ -22,7 +22,13 @@ distribution of the damping time (Monte Carlo over tip-off directions and sensor
 import numpy as np
 
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
-from aerostab.study.kinds.magnetic_sections import COMMON_SECTIONS, SECTIONS, DetumblingSection, kind_issues
+from aerostab.study.kinds.magnetic_sections import (
+    COMMON_SECTIONS,
+    SECTIONS,
+    DetumblingSection,
+    detumbling_size,
+    kind_issues,
+)
 
 OUTPUTS_DOC = """\
 - `summary.json`: `rate_threshold_deg_s`, `damped_cases` and `spun_up_cases` (counts),
@@ -179,6 +185,9 @@ class BdotKind(StudyKind):
 
     def check(self, sections):
         return kind_issues(self.name, sections)
+
+    def size_estimate(self, cases):
+        return detumbling_size(cases)
 
     def run(self, cases, context: RunContext) -> KindOutputs:
         from aerostab.study.kinds.magnetic import (

@@ -18,7 +18,8 @@ import math
 import numpy as np
 
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
-from aerostab.study.schema import Section, ValuesOrRange, grid_altitude_issues, grid_values, option
+from aerostab.study.limits import SizeEstimate
+from aerostab.study.schema import Section, ValuesOrRange, grid_altitude_issues, grid_size, grid_values, option
 
 
 @functools.cache
@@ -101,6 +102,11 @@ class CriticalRatesKind(StudyKind):
         if critical is None or environment is None:
             return []
         return grid_altitude_issues("critical.altitudes_km", critical.altitudes_km, environment.atmosphere)
+
+    def size_estimate(self, cases) -> SizeEstimate:
+        """Rows of critical_rates.csv: one per (case, altitude, relation)."""
+        rows = sum(4.0 * grid_size(case.study.critical.altitudes_km) for case in cases)
+        return SizeEstimate(table_rows=rows, drivers={"rows": "critical.altitudes_km"})
 
     def run(self, cases, context: RunContext) -> KindOutputs:
         from aerostab.analytic.resonance import RESONANCE_RELATIONS

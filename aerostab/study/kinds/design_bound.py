@@ -23,12 +23,14 @@ import numpy as np
 from pydantic import Field
 
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
+from aerostab.study.limits import SizeEstimate
 from aerostab.study.schema import (
     GridRange,
     Section,
     ValuesOrRange,
     altitude_issues,
     grid_altitude_issues,
+    grid_size,
     grid_values,
     option,
 )
@@ -189,6 +191,16 @@ class DesignBoundKind(StudyKind):
             "design.nomogram.transverse_inertia_kg_m2", section.nomogram.transverse_inertia_kg_m2
         )
         return issues
+
+    def size_estimate(self, cases) -> SizeEstimate:
+        """Rows of design_bound.csv (case × altitude × α* × rate) and of the nomogram (Δx × J_n)."""
+        rows = 0.0
+        for case in cases:
+            section = case.study.design
+            rates = getattr(section.rates, _LAW_KEYS[section.rates.law][0])
+            rows += float(grid_size(section.altitude_km)) * len(section.alpha_star_deg) * len(rates)
+            rows += float(grid_size(section.nomogram.cp_offset_m)) * len(section.nomogram.transverse_inertia_kg_m2)
+        return SizeEstimate(table_rows=rows, drivers={"rows": "design.altitude_km"})
 
     def run(self, cases, context: RunContext) -> KindOutputs:
         from aerostab.analytic import design

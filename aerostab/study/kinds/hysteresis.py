@@ -23,6 +23,7 @@ from aerostab.study.kinds.magnetic_sections import (
     COMMON_SECTIONS,
     SECTIONS,
     HysteresisDetumblingSection,
+    detumbling_size,
     kind_issues,
 )
 
@@ -101,6 +102,9 @@ class HysteresisKind(StudyKind):
                 )
             )
         return issues
+
+    def size_estimate(self, cases):
+        return detumbling_size(cases)
 
     def run(self, cases, context: RunContext) -> KindOutputs:
         from aerostab.study.kinds.magnetic import (

@@ -85,17 +85,10 @@ from aerostab.study.build import (
     build_record_cyclogram,
     build_tip_off,
 )
-from aerostab.study.kinds.magnetic_sections import omega0_deg_s
+from aerostab.study.kinds.magnetic_sections import BYTES_PER_RECORD, CHUNK_MEMORY_BYTES, MAX_CHUNK_LANES, omega0_deg_s
 
 #: Quantiles of the damping-time distribution in summary.json.
 DAMPING_QUANTILES = ("0.05", "0.25", "0.5", "0.75", "0.95")
-
-#: Memory allowed for the records of one chunk of lanes [bytes] (rate, α, energy, dipole, time).
-CHUNK_MEMORY_BYTES = 400_000_000
-#: Bytes of one record of one lane, with room for the integrator's intermediates.
-BYTES_PER_RECORD = 160
-#: Most lanes in one chunk when montecarlo.chunk_size is not given.
-MAX_CHUNK_LANES = 256
 
 
 # --------------------------------------------------------------------------------------------

@@ -19,6 +19,7 @@ from aerostab.control.defaults import (
     MIN_DELAY_S,
 )
 from aerostab.study.errors import format_value
+from aerostab.study.limits import SizeEstimate, padded
 from aerostab.study.schema import Axes, MonteCarloSection, Section, option
 from aerostab.torques.rod_loops import CUBESAT_ROD_VOLUME_M3, ROD_LOOPS
 
@@ -192,7 +193,7 @@ class DetumblingSimulationSection(Section):
     horizon_s: float = option(5400.0, gt=0, le=2.592e6, description="Simulated time (5400 s: about one orbit).")
     max_step_s: float = option(
         DEFAULT_DETUMBLING_MAX_STEP_S,
-        gt=0,
+        ge=1e-4,
         le=10,
         description="Longest RK4 step of the compute, control and delay phases (the measurement phase steps once "
         "per magnetometer sample); the default is the engine's, from its step-size study at 90 °/s.",
@@ -374,3 +375,51 @@ def kind_issues(kind_name: str, sections: dict) -> list[tuple[str, str]]:
                     )
                 )
     return issues
+
+
+#: Bytes kept per record of each realisation after its chunk (|ω| and α, float64).
+RECORD_BYTES = 16
+#: Memory allowed for the records of one chunk of lanes [bytes] (rate, α, energy, dipole, time).
+CHUNK_MEMORY_BYTES = 400_000_000
+#: Bytes of one record of one lane, with room for the integrator's intermediates.
+BYTES_PER_RECORD = 160
+#: Most lanes in one chunk when montecarlo.chunk_size is not given.
+MAX_CHUNK_LANES = 256
+
+
+def detumbling_size(cases) -> SizeEstimate:
+    """Lane-steps, kept records and rows of the magnetic kinds' cases (:mod:`aerostab.study.limits`).
+
+    A control cycle takes one RK4 step per magnetometer sample over Δm and steps of at most
+    ``simulation.max_step_s`` over the rest of it; with ``control.mode: none`` the cycle is the
+    record interval ``simulation.output_step_s``.
+    """
+    total = SizeEstimate(
+        drivers={
+            "work": "montecarlo.realisations",
+            "memory": "montecarlo.realisations",
+            "rows": "simulation.output_step_s",
+        }
+    )
+    for case in cases:
+        study = case.study
+        simulation, montecarlo, bdot = study.simulation, study.montecarlo, study.control.bdot
+        interval = study.magnetometer.sample_interval_s
+        if study.control.mode == "bdot":
+            measure, rest = bdot.dt_measure_s, bdot.dt_compute_s + bdot.dt_control_s + bdot.dt_delay_s
+        else:
+            measure, rest = 4 * interval, max(simulation.output_step_s - 4 * interval, 0.0)
+        cycle = measure + rest
+        steps_per_cycle = math.ceil(measure / interval) + math.ceil(rest / simulation.max_step_s) + 3
+        cycles = math.ceil(simulation.horizon_s / cycle)
+        realisations = montecarlo.realisations
+        if montecarlo.chunk_size is not None:  # as aerostab.study.kinds.magnetic.chunk_lanes chooses
+            chunk = min(montecarlo.chunk_size, realisations)
+        else:
+            chunk = max(1, min(CHUNK_MEMORY_BYTES // max(1, cycles * BYTES_PER_RECORD), MAX_CHUNK_LANES, realisations))
+        total += SizeEstimate(
+            lane_steps=float(padded(realisations, montecarlo.chunk_size)) * cycles * steps_per_cycle,
+            memory_bytes=float(realisations) * cycles * RECORD_BYTES + float(chunk) * cycles * BYTES_PER_RECORD,
+            table_rows=simulation.horizon_s / simulation.output_step_s + 1,
+        )
+    return total

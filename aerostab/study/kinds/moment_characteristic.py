@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
+from aerostab.study.limits import SizeEstimate
 from aerostab.study.schema import Section, option
 
 #: Table columns (besides k_s and alpha_deg) → (paper equation, legend text).
@@ -115,6 +116,11 @@ class MomentCharacteristicKind(StudyKind):
 
     def check_study(self, cases):
         return self.single_case_issues(cases, "list the k_s values in moment.k_s instead")
+
+    def size_estimate(self, cases) -> SizeEstimate:
+        """Rows of moment_characteristic.csv: one per (k_s, α)."""
+        section = cases[0].study.moment
+        return SizeEstimate(table_rows=float(len(section.k_s)) * section.alpha_points, drivers={"rows": "moment.k_s"})
 
     def run(self, cases, context: RunContext) -> KindOutputs:
         from aerostab.analytic import moment

@@ -26,6 +26,7 @@ import numpy as np
 
 from aerostab.constants import DEFAULT_DRAG_COEFFICIENT
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
+from aerostab.study.limits import SizeEstimate
 from aerostab.study.schema import (
     Section,
     SpacecraftSection,
@@ -206,6 +207,14 @@ class OrbitDecayKind(StudyKind):
 
     def check_study(self, cases):
         return self.single_case_issues(cases, "list the satellites in decay.satellites instead")
+
+    def size_estimate(self, cases) -> SizeEstimate:
+        """RK4 steps and rows of the altitude histories: one per step and satellite."""
+        section = cases[0].study.decay
+        rows = section.duration_days / section.step_days * len(section.satellites)
+        return SizeEstimate(
+            lane_steps=rows, table_rows=rows, drivers={"work": "decay.step_days", "rows": "decay.step_days"}
+        )
 
     def run(self, cases, context: RunContext) -> KindOutputs:
         import jax.numpy as jnp

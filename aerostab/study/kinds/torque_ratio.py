@@ -21,11 +21,13 @@ import functools
 import numpy as np
 
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
+from aerostab.study.limits import SizeEstimate
 from aerostab.study.schema import (
     RangeTriple,
     Section,
     SpacecraftSection,
     grid_altitude_issues,
+    grid_size,
     grid_values,
     option,
     resolved_spacecraft_section,
@@ -162,6 +164,16 @@ class TorqueRatioKind(StudyKind):
         if any(m != maps[0] for m in maps[1:]):
             return [("map", "must be the same in every case (the map is drawn once)")]
         return []
+
+    def size_estimate(self, cases) -> SizeEstimate:
+        """Rows of the map: one per (scale, altitude, relative margin)."""
+        section = cases[0].study.map
+        rows = (
+            float(len(section.scale))
+            * grid_size(section.altitude_km, triple=True)
+            * grid_size(section.relative_margin, triple=True)
+        )
+        return SizeEstimate(table_rows=rows, drivers={"rows": "map.relative_margin"})
 
     def run(self, cases, context: RunContext) -> KindOutputs:
         from aerostab.study.build import box_parameters, circular_flow

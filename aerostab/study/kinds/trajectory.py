@@ -22,6 +22,7 @@ from tqdm import tqdm
 
 from aerostab.study.errors import format_value
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
+from aerostab.study.limits import SizeEstimate
 
 
 @functools.cache
@@ -40,6 +41,7 @@ def _compiled():
 
 
 #: Keeping every step costs ~0.2 kB per step (state, rate, time); beyond this, use another kind.
+KEPT_STEP_BYTES = 200
 MAX_KEPT_STEPS = 4_000_000
 #: Rows of trajectory.csv per case.
 MAX_OUTPUT_POINTS = 2_000_000
@@ -117,6 +119,19 @@ class TrajectoryKind(StudyKind):
                     )
                 )
         return issues
+
+    def size_estimate(self, cases) -> SizeEstimate:
+        """One lane per case: its steps, every step kept (:data:`KEPT_STEP_BYTES`), its output rows."""
+        total = SizeEstimate(drivers={"work": "cases", "memory": "cases", "rows": "cases"})
+        for case in cases:
+            simulation = case.study.simulation
+            steps = math.ceil(simulation.horizon_s / simulation.step_s)
+            total += SizeEstimate(
+                lane_steps=float(steps),
+                memory_bytes=float(steps) * KEPT_STEP_BYTES,
+                table_rows=simulation.horizon_s / simulation.output_step_s + 1,
+            )
+        return total
 
     def run(self, cases, context: RunContext) -> KindOutputs:
         per_case = []
