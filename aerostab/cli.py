@@ -233,7 +233,7 @@ def main(argv=None) -> int:
     except SystemExit as exit_:  # argparse: usage errors exit 2, --help/--version exit 0
         return int(exit_.code or 0)
 
-    from aerostab.results import OutChangedError
+    from aerostab.out_dir import OutChangedError
     from aerostab.study.errors import StudyError
 
     try:

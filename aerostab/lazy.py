@@ -9,6 +9,23 @@ the submodules they live in, and each submodule is imported when one of its name
 """
 
 import importlib
+import sys
+import types
+
+
+class _LazyPackage(types.ModuleType):
+    """A package whose exported names win over its submodules of the same name.
+
+    Importing ``aerostab.simulate`` (the module) makes Python set the package attribute
+    ``simulate`` to that module; the package exports the function ``simulate`` under the same
+    name, so the attribute is set to the exported object instead.
+    """
+
+    def __setattr__(self, name, value):
+        where = self.__dict__.get("_lazy_where", {})
+        if name in where and isinstance(value, types.ModuleType) and value.__name__ == f"{self.__name__}.{name}":
+            value = getattr(importlib.import_module(where[name]), name)
+        super().__setattr__(name, value)
 
 
 def lazy_exports(namespace: dict, exports: dict[str, tuple[str, ...]]):
@@ -20,6 +37,8 @@ def lazy_exports(namespace: dict, exports: dict[str, tuple[str, ...]]):
     """
     where = {name: module for module, names in exports.items() for name in names}
     package = namespace["__name__"]
+    namespace["_lazy_where"] = where
+    sys.modules[package].__class__ = _LazyPackage
 
     def __getattr__(name: str):
         module = where.get(name)

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from aerostab import cli
-from aerostab.results import check_out_dir, foreign_entries, remove_stale_folders
+from aerostab.out_dir import check_out_dir, foreign_entries, remove_stale_folders
 from aerostab.study.errors import StudyError
 from aerostab.study.kinds import trajectory
 

@@ -2,7 +2,7 @@
 
 :func:`run_study` is what ``aerostab run`` does, callable from Python. Before the kind runs
 (before any JAX work), the study is validated and its results folder checked
-(:func:`aerostab.results.check_out_dir`): aerostab never replaces a folder it did not write,
+(:func:`aerostab.out_dir.check_out_dir`): aerostab never replaces a folder it did not write,
 and replaces an earlier results folder only with ``overwrite=True`` (``--overwrite``).
 """
 
@@ -17,16 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from aerostab.results import (
-    ResultsFolder,
-    check_out_dir,
-    checkpoint_dir,
-    provenance,
-    write_json,
-    write_table,
-    write_yaml,
-    written_files,
-)
+from aerostab.out_dir import ResultsFolder, check_out_dir, checkpoint_dir, written_files
+from aerostab.results import provenance, write_json, write_table, write_yaml
 from aerostab.study.kinds import RunContext
 from aerostab.study.loader import ResolvedStudy, load_study
 

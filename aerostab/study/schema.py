@@ -185,6 +185,7 @@ def _inertia(value):
 #: Epochs the IGRF-14 coefficients cover (the dipole is IGRF's degree 1, so the same range).
 EPOCH_MIN = datetime.datetime(1900, 1, 1)
 EPOCH_MAX = datetime.datetime(2030, 1, 1)
+EPOCH_RANGE_MESSAGE = "must be between 1900-01-01 and 2030-01-01 (the span of the IGRF-14 coefficients)"
 EPOCH_RANGE_TEXT = "1900-01-01 to 2030-01-01 (decimal years 1900 to 2030), the span of the IGRF-14 coefficients"
 
 
@@ -210,7 +211,7 @@ def _epoch(value):
     elif isinstance(value, int | float):
         year = _finite_number(value)
         if not EPOCH_MIN.year <= year <= EPOCH_MAX.year:
-            raise _custom(f"must be a decimal year between {EPOCH_MIN.year} and {EPOCH_MAX.year} (IGRF-14's span)")
+            raise _custom(EPOCH_RANGE_MESSAGE)
         text = year
     else:
         raise _custom(message)
@@ -219,7 +220,7 @@ def _epoch(value):
     except (ValueError, OverflowError):
         raise _custom(message) from None
     if not EPOCH_MIN <= moment <= EPOCH_MAX:
-        raise _custom("must be between 1900-01-01 and 2030-01-01 (the span of the IGRF-14 coefficients)")
+        raise _custom(EPOCH_RANGE_MESSAGE)
     return text
 
 

@@ -125,7 +125,7 @@ def test_bad_moment_section(change, expected):
 def test_sections_the_kind_does_not_take_and_several_cases():
     (issue,) = _issues({**STUDY, "orbit": {"altitude_km": 300}})
     assert issue.startswith("orbit: the moment_characteristic kind does not take this section")
-    assert "allowed keys: name, kind, description, moment, cases, sweep" in issue
+    assert "allowed keys: name, kind, description, confirm_large_run, moment, cases, sweep" in issue
     assert _issues({**STUDY, "sweep": {"moment.alpha_points": [19, 37]}}) == [
         "cases: the moment_characteristic kind runs one case (list the k_s values in moment.k_s instead), got 2 cases"
     ]

@@ -99,10 +99,10 @@ def test_missing_values_without_preset(base_study):
         ("orbit", "altitude_km", "330", "orbit.altitude_km: must be a number (between 100 and 1200), got '330'"),
         ("orbit", "decay", 1, "orbit.decay: must be true or false, got 1"),
         ("orbit", "inclination_deg", [51.6], "orbit.inclination_deg: must be a number (between 0 and 180), got [51.6]"),
-        ("simulation", "horizon_s", 0, "simulation.horizon_s: must be greater than 0, got 0"),
-        ("simulation", "step_s", float("nan"), "simulation.step_s: must be a finite number (greater than 0), got nan"),
-        ("montecarlo", "realisations", 1.5, "montecarlo.realisations: must be an integer (at least 1), got 1.5"),
-        ("montecarlo", "seed", -1, "montecarlo.seed: must be at least 0, got -1"),
+        ("simulation", "horizon_s", 0, "simulation.horizon_s: must be greater than 0 and at most 31557600, got 0"),
+        ("simulation", "step_s", float("nan"), "simulation.step_s: must be a finite number (between 0.0001 and 600), got nan"),
+        ("montecarlo", "realisations", 1.5, "montecarlo.realisations: must be an integer (between 1 and 1000000000), got 1.5"),
+        ("montecarlo", "seed", -1, "montecarlo.seed: must be between 0 and 9223372036854775807, got -1"),
         (
             "environment",
             "torques",
@@ -122,7 +122,7 @@ def test_missing_values_without_preset(base_study):
             "spacecraft",
             "size_m",
             [0.3, -0.1, 0.1],
-            "spacecraft.size_m: must be a list of three positive lengths [l, b, b] in m, got [0.3, -0.1, 0.1]",
+            "spacecraft.size_m: must be a list of three lengths [l, b, b] between 0.01 and 100 m, got [0.3, -0.1, 0.1]",
         ),
         ("initial", "rates", 5, "initial.rates: must be a mapping, got 5"),
     ],
@@ -159,7 +159,7 @@ def test_random_law_is_not_for_trajectory(base_study):
 def test_exponential_atmosphere_errors(base_study):
     base_study["environment"] = {"atmosphere": {"model": "exponential", "rho0_kg_m3": -1e-11, "h0_km": 330}}
     assert issues_of(base_study) == [
-        "environment.atmosphere.rho0_kg_m3: must be greater than 0, got -1e-11",
+        "environment.atmosphere.rho0_kg_m3: must be greater than 0 and at most 1.3, got -1e-11",
         "environment.atmosphere.scale_height_km: required key is missing",
     ]
 

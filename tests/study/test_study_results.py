@@ -6,7 +6,8 @@ import os
 import numpy as np
 import pytest
 
-from aerostab.results import ResultsFolder, jsonable, read_table, write_json, write_table, write_yaml
+from aerostab.out_dir import ResultsFolder
+from aerostab.results import jsonable, read_table, write_json, write_table, write_yaml
 from aerostab.study.loader import parse_yaml
 
 
@@ -34,20 +35,43 @@ def test_failed_run_leaves_nothing(tmp_path, error):
     assert _leftovers(tmp_path) == []
 
 
+def _earlier_result(final):
+    """An earlier results folder of aerostab's: summary.json and a provenance.json listing its files."""
+    final.mkdir()
+    (final / "summary.json").write_text("{}")
+    (final / "old.csv").write_text("old")
+    record = {"aerostab_version": "0.1.0", "files": ["old.csv", "provenance.json", "summary.json"]}
+    (final / "provenance.json").write_text(json.dumps(record))
+
+
 def test_existing_folder_replaced_only_when_the_new_one_is_complete(tmp_path):
     final = tmp_path / "study"
-    final.mkdir()
-    (final / "old.txt").write_text("old")
+    _earlier_result(final)
     with pytest.raises(RuntimeError):
-        with ResultsFolder(final) as folder:
+        with ResultsFolder(final, overwrite=True) as folder:
             (folder.path / "new.txt").write_text("new")
             raise RuntimeError("fails half way")
-    assert _leftovers(final) == ["old.txt"]  # the old result survives a failed run
-    with ResultsFolder(final) as folder:
+    assert _leftovers(final) == ["old.csv", "provenance.json", "summary.json"]  # survives a failed run
+    with ResultsFolder(final, overwrite=True) as folder:
         (folder.path / "new.txt").write_text("new")
-        assert (final / "old.txt").exists()
+        assert (final / "old.csv").exists()
     assert _leftovers(final) == ["new.txt"]
     assert _leftovers(tmp_path) == ["study"]
+
+
+def test_folder_of_someone_elses_files_is_never_replaced(tmp_path):
+    """Even with overwrite and even when the target appears while the run writes: the results are kept aside."""
+    from aerostab.out_dir import OutChangedError
+
+    final = tmp_path / "study"
+    with pytest.raises(OutChangedError):
+        with ResultsFolder(final, overwrite=True) as folder:
+            (folder.path / "summary.json").write_text("{}")
+            final.mkdir()
+            (final / "thesis.tex").write_text("mine")
+    assert (final / "thesis.tex").read_text() == "mine"
+    kept = [p for p in tmp_path.iterdir() if p.name.startswith("study.new-")]
+    assert len(kept) == 1 and (kept[0] / "summary.json").exists()
 
 
 def test_table_round_trip(tmp_path):

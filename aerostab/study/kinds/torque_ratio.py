@@ -168,6 +168,8 @@ class TorqueRatioKind(StudyKind):
     def size_estimate(self, cases) -> SizeEstimate:
         """Rows of the map: one per (scale, altitude, relative margin)."""
         section = cases[0].study.map
+        if section is None:
+            return SizeEstimate()
         rows = (
             float(len(section.scale))
             * grid_size(section.altitude_km, triple=True)
