@@ -100,8 +100,18 @@ def test_missing_values_without_preset(base_study):
         ("orbit", "decay", 1, "orbit.decay: must be true or false, got 1"),
         ("orbit", "inclination_deg", [51.6], "orbit.inclination_deg: must be a number (between 0 and 180), got [51.6]"),
         ("simulation", "horizon_s", 0, "simulation.horizon_s: must be greater than 0 and at most 31557600, got 0"),
-        ("simulation", "step_s", float("nan"), "simulation.step_s: must be a finite number (between 0.0001 and 600), got nan"),
-        ("montecarlo", "realisations", 1.5, "montecarlo.realisations: must be an integer (between 1 and 1000000000), got 1.5"),
+        (
+            "simulation",
+            "step_s",
+            float("nan"),
+            "simulation.step_s: must be a finite number (between 0.0001 and 600), got nan",
+        ),
+        (
+            "montecarlo",
+            "realisations",
+            1.5,
+            "montecarlo.realisations: must be an integer (between 1 and 1000000000), got 1.5",
+        ),
         ("montecarlo", "seed", -1, "montecarlo.seed: must be between 0 and 9223372036854775807, got -1"),
         (
             "environment",

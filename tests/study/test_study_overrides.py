@@ -81,7 +81,9 @@ def test_set_with_typo_is_an_unknown_key(base_study):
 def test_set_value_of_wrong_type(base_study):
     with pytest.raises(StudyError) as error:
         load_study(base_study, ["simulation.horizon_s=long"])
-    assert error.value.issues == ["simulation.horizon_s: must be a number (greater than 0 and at most 31557600), got 'long'"]
+    assert error.value.issues == [
+        "simulation.horizon_s: must be a number (greater than 0 and at most 31557600), got 'long'"
+    ]
 
 
 def test_set_switches_rate_law(base_study):
