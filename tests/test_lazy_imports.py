@@ -8,7 +8,6 @@ printed (``-s``) for the record.
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -18,31 +17,34 @@ STUDIES = sorted((REPO / "studies").glob("*.yaml"))
 HEAVY = ("jax", "jaxlib", "equinox", "diffrax", "optax", "matplotlib")
 
 PROBE = """
-import sys
+import sys, time
 from aerostab.cli import main
-status = main(sys.argv[1:])
+for args in {commands!r}:
+    start = time.perf_counter()
+    status = main(args)
+    print(f"STATUS:{{status}}:{{time.perf_counter() - start:.3f}}:{{' '.join(args)}}", file=sys.stderr)
 heavy = sorted(name for name in sys.modules if name.split(".")[0] in {heavy!r})
-print("HEAVY:" + ",".join(heavy))
-sys.exit(status)
+print("HEAVY:" + ",".join(heavy), file=sys.stderr)
 """
 
 
-def _run(*args):
-    start = time.perf_counter()
+def _run(*commands):
+    """Run CLI commands in one fresh interpreter: their exit statuses, and the heavy modules imported."""
     done = subprocess.run(
-        [sys.executable, "-c", PROBE.format(heavy=HEAVY), *args],
+        [sys.executable, "-c", PROBE.format(commands=[list(c) for c in commands], heavy=HEAVY)],
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=300,
         check=False,
     )
-    return done, time.perf_counter() - start
-
-
-def _heavy(done) -> list[str]:
-    line = next(line for line in done.stdout.splitlines() if line.startswith("HEAVY:"))
-    return [name for name in line.removeprefix("HEAVY:").split(",") if name]
+    lines = done.stderr.splitlines()
+    statuses = [int(line.split(":")[1]) for line in lines if line.startswith("STATUS:")]
+    for line in lines:
+        if line.startswith("STATUS:"):
+            print(line)  # the in-process time of each command (-s), for the record
+    heavy = next(line for line in lines if line.startswith("HEAVY:")).removeprefix("HEAVY:")
+    return done, statuses, [name for name in heavy.split(",") if name]
 
 
 def test_import_aerostab_imports_no_jax():
@@ -60,27 +62,33 @@ def test_public_names_still_resolve():
         aerostab.nonexistent  # noqa: B018
 
 
-@pytest.mark.parametrize("args", [["--help"], ["list"], ["--version"]], ids=lambda a: a[0])
-def test_cli_answers_without_jax(args):
-    done, seconds = _run(*args)
-    assert done.returncode == 0, done.stderr
-    assert _heavy(done) == []
-    print(f"aerostab {' '.join(args)}: {seconds:.2f} s")
+def test_exported_name_wins_over_its_submodule():
+    """``aerostab.simulate`` is the function even once the module ``aerostab.simulate`` is imported."""
+    code = "import aerostab.study.build, aerostab; print(callable(aerostab.simulate), type(aerostab.simulate).__name__)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert done.stdout.split() == ["True", "function"]
 
 
-@pytest.mark.parametrize("study", STUDIES, ids=lambda p: p.stem)
-def test_validate_imports_no_jax(study):
-    done, seconds = _run("validate", str(study))
-    assert done.returncode == 0, done.stderr
-    assert "valid" in done.stdout
-    assert _heavy(done) == []
-    print(f"aerostab validate {study.name}: {seconds:.2f} s")
-
-
-def test_validate_reports_a_bad_study_without_jax(tmp_path):
+def test_list_and_validate_every_gallery_study_without_jax(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: bad\nkind: trajectory\nspacecraft: {preset: samsat-qb50}\norbit: {altitude_km: 50}\n")
-    done, _ = _run("validate", str(bad))
-    assert done.returncode == 2
-    assert "orbit.altitude_km" in done.stderr
-    assert _heavy(done) == []
+    notes = tmp_path / "notes.txt"
+    notes.write_text("mine")
+    commands = [
+        ["list"],
+        *(["validate", str(study)] for study in STUDIES),
+        ["validate", str(bad)],
+        ["run", str(STUDIES[0]), "--out", str(notes)],  # a refusal costs no JAX start-up
+    ]
+    done, statuses, heavy = _run(*commands)
+    assert statuses == [0] * (1 + len(STUDIES)) + [2, 2], done.stderr
+    assert "orbit.altitude_km" in done.stderr and f"--out {notes}" in done.stderr
+    assert notes.read_text() == "mine"
+    assert heavy == []
+
+
+def test_help_and_version_without_jax():
+    done, statuses, heavy = _run(["--help"], ["--version"], ["run", "--help"])
+    assert statuses == [0, 0, 0], done.stderr
+    assert "usage: aerostab" in done.stdout and "aerostab 0.1.0" in done.stdout
+    assert heavy == []

@@ -429,42 +429,7 @@ def test_stale_old_folder_with_user_files_is_left(tmp_path):
 
 # a light CLI ----------------------------------------------------------------------------
 
-_NO_JAX = """
-import sys
-from pathlib import Path
-from aerostab.cli import main
-
-def check(argv, expected=0):
-    status = main(argv)
-    assert status == expected, (argv, status)
-    assert "jax" not in sys.modules, f"{argv} imported jax"
-
-check(["--help"])
-check(["--version"])
-check(["run", "--help"])
-check(["list"])
-studies = sorted(Path(sys.argv[1]).glob("*.yaml"))
-for path in studies:
-    check(["validate", str(path)])
-Path("notes.txt").write_text("mine")
-check(["run", str(studies[0]), "--out", "notes.txt"], expected=2)  # a refusal costs no JAX start-up
-assert Path("notes.txt").read_text() == "mine"
-"""
-
-
-def test_help_list_and_validate_do_not_import_jax(tmp_path):
-    """What keeps them fast (well under a second, against 6-7 s when JAX was configured first);
-    a run refused for its --out does not start JAX either."""
-    done = subprocess.run(
-        [sys.executable, "-c", _NO_JAX, str(REPO / "studies")],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert "usage: aerostab" in done.stdout and "valid" in done.stdout
+# tests/test_lazy_imports.py: --help, list, validate and a refused run import no JAX
 
 
 def test_version_is_read_without_importing_the_package(capsys):
