@@ -54,12 +54,16 @@ Checkpoints (``checkpoint_dir``). Each finished chunk is written as
 ``chunk_<start>_<stop>.npz`` (positions in the schedule; the file holds the realisation
 indices with the results; a temporary file, then ``os.replace``: a file that exists is
 complete), next to ``manifest.json`` (seed, ``n_realisations``, chunk size, schedule, the caller's
-``fingerprint`` of the study and a hash of the model, dispersion, horizon and integrator).
-``resume=True`` loads the finished chunks and computes only the missing ones; a manifest that
-does not match the run raises :class:`CheckpointMismatchError` instead of mixing results.
-``resume=False`` starts over (old chunk files of the folder are removed). The folder helpers
-(:func:`prepare_checkpoints`, :func:`save_chunk`, :func:`load_chunk`, :func:`finished_chunks`)
-serve the other chunked runners too (the magnetic study kinds).
+``fingerprint`` of the study and a hash of the model, dispersion, horizon and integrator; a
+fingerprint given as a mapping, the study's values, is stored by dotted key as ``inputs`` beside
+its hash). ``resume=True`` loads the finished chunks and computes only the missing ones; a
+manifest that does not match the run is refused (:func:`resume_refused`: one line per study key
+that differs, or per manifest entry) instead of mixing results. A chunk file that cannot be read
+(truncated, corrupt) is only a cache: a warning names it and its chunk is computed again, which
+gives the same bits. ``resume=False`` starts over (old chunk files of the folder are removed). The
+folder helpers (:func:`prepare_checkpoints`, :func:`save_chunk`, :func:`load_chunk`,
+:func:`finished_chunks`, :func:`load_finished_chunks`) serve the other chunked runners too (the
+magnetic study kinds).
 
 Failures. A realisation whose state becomes non-finite (e.g. a decaying orbit that leaves the
 atmosphere's altitude range, or a non-finite tip-off) has ``failed = True`` and NaN α_max; it
@@ -68,6 +72,7 @@ and reported by a :class:`RuntimeWarning` — never dropped.
 """
 
 import dataclasses
+import functools
 import hashlib
 import json
 import os
@@ -75,7 +80,9 @@ import re
 import sys
 import time
 import warnings
-from collections.abc import Callable, Sequence
+import zipfile
+import zlib
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
@@ -129,7 +136,37 @@ FIELDS = {
 
 
 class CheckpointMismatchError(RuntimeError):
-    """A checkpoint folder holds chunks of a different run (seed, size, chunking or model)."""
+    """A checkpoint folder holds chunks of a different run (seed, size, chunking or model).
+
+    Raised as the error of :func:`resume_refused`, which is also a
+    :class:`~aerostab.study.StudyError` (``aerostab run --resume`` exits 2 listing what differs).
+    """
+
+
+class UnreadableChunkError(CheckpointMismatchError):
+    """A chunk file cannot be read (truncated, corrupt): :func:`load_finished_chunks` has it computed again."""
+
+
+@functools.cache
+def _resume_refused_type() -> type:
+    # made on first use: aerostab.study, where StudyError lives, imports this module
+    from aerostab.study.errors import StudyError
+
+    class ResumeRefusedError(StudyError, CheckpointMismatchError):
+        """A checkpoint that ``--resume`` cannot continue: a CheckpointMismatchError and a StudyError."""
+
+    ResumeRefusedError.__module__ = __name__
+    return ResumeRefusedError
+
+
+def resume_refused(issues: list[str]) -> CheckpointMismatchError:
+    """The error that refuses to resume from a checkpoint: ``issues``, one line per problem.
+
+    A :class:`CheckpointMismatchError` that is also a :class:`~aerostab.study.StudyError`: the
+    study (or an option) asks for a run that the checkpoint does not hold, so ``aerostab run
+    --resume`` prints each line, exits 2 and keeps the checkpoint.
+    """
+    return _resume_refused_type()(issues)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -498,20 +535,47 @@ def load_chunk(path: Path, indices: np.ndarray, shapes: dict[str, tuple]) -> dic
     advance). Raises :class:`CheckpointMismatchError` for an unreadable or foreign chunk.
     """
     try:
-        with np.load(path) as data:
+        data = np.load(path, allow_pickle=False)
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise ValueError("not an .npz archive")
+        with data:
             arrays = {name: data[name] for name in shapes}
             saved_indices = data["indices"]
-    except (OSError, KeyError, ValueError) as error:
-        raise CheckpointMismatchError(f"checkpoint {path} is unreadable or incomplete ({error}); remove it") from error
+    except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile, zlib.error) as error:
+        message = f"checkpoint {path} is unreadable or incomplete ({type(error).__name__}: {error})"
+        raise UnreadableChunkError(message) from error
+    start_over = "remove it, or run without --resume to start over"
     if not np.array_equal(saved_indices, indices):
-        raise CheckpointMismatchError(f"checkpoint {path} holds other realisations than this run's schedule")
+        raise resume_refused(
+            [f"--resume: checkpoint {path} holds other realisations than this run's schedule; {start_over}"]
+        )
     for name, shape in shapes.items():
         actual = arrays[name].shape
         fits = len(actual) == len(shape) and all(w is None or g == w for g, w in zip(actual, shape, strict=True))
         if not fits:
             expected = tuple("any" if want is None else want for want in shape)
-            raise CheckpointMismatchError(f"checkpoint {path}: {name} has shape {actual}, expected {expected}")
+            raise resume_refused(
+                [f"--resume: checkpoint {path}: {name} has shape {actual}, expected {expected}; {start_over}"]
+            )
     return arrays
+
+
+def load_finished_chunks(directory: Path, done, load: Callable) -> tuple[dict, list]:
+    """``({(start, stop): arrays}, redo)``: the finished chunks ``done``, read by ``load(path, start, stop)``.
+
+    A chunk file that cannot be read (truncated or corrupt, :class:`UnreadableChunkError`) is only
+    a cache: a :class:`RuntimeWarning` names it, and its ``(start, stop)`` is in ``redo``, for the
+    caller to compute again as an uninterrupted run does (so the results keep their bits; the new
+    file replaces the bad one).
+    """
+    parts, redo = {}, []
+    for start, stop in done:
+        try:
+            parts[(start, stop)] = load(chunk_path(directory, start, stop), start, stop)
+        except UnreadableChunkError as error:
+            warnings.warn(f"{error}; computing that chunk again", RuntimeWarning, stacklevel=2)
+            redo.append((start, stop))
+    return parts, redo
 
 
 def _load_chunk(path: Path, indices: np.ndarray) -> dict[str, np.ndarray]:
@@ -519,21 +583,63 @@ def _load_chunk(path: Path, indices: np.ndarray) -> dict[str, np.ndarray]:
     return load_chunk(path, indices, {name: (count, *shape) for name, (shape, _) in FIELDS.items()})
 
 
-def manifest_differences(saved: dict, manifest: dict, prefix: str = "") -> list[str]:
-    """``key: checkpoint has …, this run …`` for each entry of ``manifest`` that ``saved`` does not match.
+_MISSING = object()
 
-    Entries that are mappings on both sides are compared key by key (both sides' keys), so a
-    manifest that stores the run's inputs as a mapping names the dotted key that differs.
+
+def _shown(value) -> str:
+    from aerostab.study.errors import format_value  # see _resume_refused_type
+
+    return "nothing" if value is _MISSING else format_value(value)
+
+
+def dotted_inputs(mapping: Mapping, prefix: str = "") -> dict:
+    """A nested mapping by dotted key, in JSON values (as a manifest reads back): ``{"orbit.altitude_km": 330.0}``."""
+    flat = {}
+    for key, value in mapping.items():
+        if isinstance(value, Mapping) and value:
+            flat.update(dotted_inputs(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return json.loads(json.dumps(flat))
+
+
+def manifest_differences(saved: dict, manifest: dict) -> list[str]:
+    """One line per difference between a checkpoint's manifest (``saved``) and this run's.
+
+    With ``inputs`` on both sides (the study's values by dotted key) and different hashes
+    (``fingerprint``), each key whose value differs: ``orbit.altitude_km: the checkpoint was made
+    with 400, got 380``. Then the other entries that differ, ``--resume: the checkpoint's seed is
+    11, this run's 12``, leaving out those that an input's difference explains (the same two
+    values) and, when inputs differ, the hashes (they differ with them).
     """
-    differences = []
-    for key in manifest:
-        mine, theirs = manifest[key], saved.get(key)
-        if isinstance(mine, dict) and isinstance(theirs, dict):
-            keys = {**dict.fromkeys(mine), **dict.fromkeys(theirs)}  # this run's keys first, then the others
-            differences += manifest_differences(theirs, {k: mine.get(k) for k in keys}, f"{prefix}{key}.")
-        elif theirs != mine:
-            differences.append(f"{prefix}{key}: checkpoint has {theirs!r}, this run {mine!r}")
-    return differences
+    lines: list[str] = []
+    explained = []
+    inputs, saved_inputs = manifest.get("inputs"), saved.get("inputs")
+    if (
+        isinstance(inputs, dict)
+        and isinstance(saved_inputs, dict)
+        and saved.get("fingerprint") != manifest.get("fingerprint")
+    ):
+        for key in {**dict.fromkeys(inputs), **dict.fromkeys(saved_inputs)}:  # this run's keys first
+            mine, theirs = inputs.get(key, _MISSING), saved_inputs.get(key, _MISSING)
+            if mine != theirs:
+                lines.append(f"{key}: the checkpoint was made with {_shown(theirs)}, got {_shown(mine)}")
+                explained.append((theirs, mine))
+    inputs_differ = bool(lines)
+    for key in {**dict.fromkeys(manifest), **dict.fromkeys(saved)}:
+        mine, theirs = manifest.get(key, _MISSING), saved.get(key, _MISSING)
+        if key == "inputs" or mine == theirs or (theirs, mine) in explained:
+            continue
+        if inputs_differ and key in ("fingerprint", "model_fingerprint"):
+            continue
+        if key == "model_fingerprint":
+            lines.append(
+                "--resume: the checkpoint was made with another model, dispersion or integrator (its model_fingerprint "
+                "differs): by another version of aerostab or of its data"
+            )
+        else:
+            lines.append(f"--resume: the checkpoint's {key} is {_shown(theirs)}, this run's {_shown(mine)}")
+    return lines
 
 
 def prepare_checkpoints(directory: Path, manifest: dict, resume: bool, chunk_size: int | None) -> dict:
@@ -541,9 +647,9 @@ def prepare_checkpoints(directory: Path, manifest: dict, resume: bool, chunk_siz
 
     With ``resume`` and a ``manifest.json`` in ``directory``: the saved manifest must match
     ``manifest`` (JSON-able; a ``chunk_size`` of the saved one is adopted when the caller did
-    not choose one, ``chunk_size=None``), else :class:`CheckpointMismatchError` lists what
-    differs (:func:`manifest_differences`). Otherwise the folder starts over: its chunk files
-    are removed and ``manifest`` is written.
+    not choose one, ``chunk_size=None``), else :func:`resume_refused` lists what differs
+    (:func:`manifest_differences`: the study's dotted keys where the manifest holds ``inputs``).
+    Otherwise the folder starts over: its chunk files are removed and ``manifest`` is written.
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
@@ -551,19 +657,24 @@ def prepare_checkpoints(directory: Path, manifest: dict, resume: bool, chunk_siz
     if resume and path.exists():
         try:
             saved = json.loads(path.read_text(encoding="utf-8"))
+            if not isinstance(saved, dict):
+                raise ValueError("not a JSON object")
         except (OSError, ValueError) as error:
-            message = f"{path} is unreadable ({error}); remove {directory} to start over"
-            raise CheckpointMismatchError(message) from error
+            message = (
+                f"--resume: {path} is unreadable ({error}); run without --resume (or remove {directory}) to start over"
+            )
+            raise resume_refused([message]) from error
         saved_chunk = saved.get("chunk_size")
         if chunk_size is None and isinstance(saved_chunk, int) and saved_chunk > 0:
             # resume with the chunking the checkpoints were made with
             manifest = {**manifest, "chunk_size": saved_chunk}
         differences = manifest_differences(saved, manifest)
         if differences:
-            raise CheckpointMismatchError(
-                f"checkpoints in {directory} belong to a different run ({'; '.join(differences)}); "
-                "resume with the same settings, or run without resume (or remove the folder) to start over"
+            head = (
+                f"--resume: the checkpoints in {directory} belong to a different run; resume with the same study "
+                "and options, or run without --resume to start over"
             )
+            raise resume_refused([head, *differences])
         return manifest
     for stale in directory.iterdir():
         if _CHUNK_FILE.match(stale.name):
@@ -621,9 +732,11 @@ def run_ensemble(
             size of the checkpoints. Results do not depend on it.
         checkpoint_dir: folder for finished chunks and the manifest (none: no checkpoints).
         resume: load the finished chunks of ``checkpoint_dir`` and compute only the others.
-        fingerprint: identity of the study (e.g. a hash of the resolved study file), stored in
-            the manifest and checked on resume, together with a hash of model, dispersion,
-            horizon and integrator.
+        fingerprint: identity of the study, stored in the manifest and checked on resume,
+            together with a hash of model, dispersion, horizon and integrator: a string (e.g. a
+            hash of the resolved study file), or the study's values as a JSON-able mapping (e.g.
+            ``study.model_dump(mode="json")``), stored by dotted key beside its hash, so that a
+            resume with another study names the keys that differ.
         progress: tqdm bar over the chunks on stderr (``None``: only on a terminal).
         devices: devices to shard the chunks over (default: all local devices).
         on_chunk: called with ``(start, stop)`` after each computed chunk is stored.
@@ -645,6 +758,9 @@ def run_ensemble(
 
     directory = None if checkpoint_dir is None else Path(checkpoint_dir)
     if directory is not None:
+        inputs = dotted_inputs(fingerprint) if isinstance(fingerprint, Mapping) else None
+        if inputs is not None:
+            fingerprint = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
         manifest = {
             "format": _CHECKPOINT_FORMAT,
             "seed": int(seed),
@@ -653,6 +769,7 @@ def run_ensemble(
             "schedule": SCHEDULE,
             "fingerprint": fingerprint,
             "model_fingerprint": model_fingerprint(model, tip_off, float(horizon_s), integrator),
+            **({"inputs": inputs} if inputs is not None else {}),
         }
         manifest = prepare_checkpoints(directory, manifest, resume, chosen)
         chunk = int(manifest["chunk_size"])
@@ -666,10 +783,12 @@ def run_ensemble(
     order = schedule(tip_off, seed, n, chunk)
     bounds = [(start, min(start + chunk, n)) for start in range(0, n, chunk)]
     done, todo = finished_chunks(directory, bounds, resume)
-    for start, stop in done:
-        for name, values in _load_chunk(chunk_path(directory, start, stop), order[start:stop]).items():
+    parts, redo = load_finished_chunks(directory, done, lambda path, start, stop: _load_chunk(path, order[start:stop]))
+    for (start, stop), part in parts.items():
+        for name, values in part.items():
             out[name][order[start:stop]] = values
         loaded.append((start, stop))
+    todo = sorted(todo + redo)
 
     show = sys.stderr.isatty() if progress is None else bool(progress)
     with tqdm(

@@ -2,7 +2,8 @@
 
 An interrupted run, resumed, must give the per-realisation records of an uninterrupted run bit
 for bit, computing only the chunks that were missing; a checkpoint of other inputs is refused
-with the dotted key that differs; the CLI passes ``--resume`` through. Tiny runs: 4 s of
+with the dotted key that differs (a StudyError; tests/study/test_resume_messages.py has more); the CLI
+passes ``--resume`` through. Tiny runs: 4 s of
 detumbling, 3 realisations per case, chunks of 2 lanes (one compiled function for every run).
 """
 
@@ -15,7 +16,7 @@ import yaml
 
 from aerostab import cli
 from aerostab.montecarlo import CheckpointMismatchError
-from aerostab.study import load_study
+from aerostab.study import StudyError, load_study
 from aerostab.study.kinds import magnetic
 from aerostab.study.kinds.base import RunContext
 from aerostab.study.kinds.magnetic import run_detumbling_cases
@@ -153,10 +154,10 @@ def test_interrupted_run_resumes_to_the_same_bits(cases, reference, tmp_path, mo
 @pytest.mark.parametrize(
     ("overrides", "expected"),
     [
-        (["control.bdot.gain=3e4"], "inputs.control.bdot.gain: checkpoint has 20000.0, this run 30000.0"),
-        (["montecarlo.seed=12"], "inputs.montecarlo.seed: checkpoint has 11, this run 12"),
-        (["montecarlo.chunk_size=3"], "chunk_size: checkpoint has 2, this run 3"),
-        (["magnetometer.noise_std_nT=100"], "inputs.magnetometer.noise_std_nT: checkpoint has 1500.0, this run 100.0"),
+        (["control.bdot.gain=3e4"], "control.bdot.gain: the checkpoint was made with 20000, got 30000"),
+        (["montecarlo.seed=12"], "montecarlo.seed: the checkpoint was made with 11, got 12"),
+        (["montecarlo.chunk_size=3"], "--resume: the checkpoint's chunk_size is 2, this run's 3"),
+        (["magnetometer.noise_std_nT=100"], "magnetometer.noise_std_nT: the checkpoint was made with 1500, got 100"),
     ],
 )
 def test_resume_with_other_inputs_names_what_differs(cases, tmp_path, monkeypatch, overrides, expected):
@@ -165,9 +166,10 @@ def test_resume_with_other_inputs_names_what_differs(cases, tmp_path, monkeypatc
         run_detumbling_cases(cases, _context(tmp_path), "bdot")
     calls = _counting_runner(monkeypatch)
     changed = load_study(STUDY, overrides).cases
-    with pytest.raises(CheckpointMismatchError, match="different run") as error:
+    with pytest.raises(StudyError, match="different run") as error:
         run_detumbling_cases(changed, _context(tmp_path, resume=True), "bdot")
-    assert expected in str(error.value)
+    assert isinstance(error.value, CheckpointMismatchError)
+    assert error.value.issues[1:] == [expected]
     assert calls == []  # refused before anything ran
 
 
@@ -177,9 +179,9 @@ def test_resume_with_other_cases_names_the_case(cases, tmp_path, monkeypatch):
         run_detumbling_cases(cases, _context(tmp_path), "bdot")
     study = copy.deepcopy(STUDY)
     study["cases"][1]["initial.rates.magnitude_deg_s"] = 50.0
-    with pytest.raises(CheckpointMismatchError) as error:
+    with pytest.raises(StudyError) as error:
         run_detumbling_cases(load_study(study).cases, _context(tmp_path, resume=True), "bdot")
-    assert "inputs.cases.1.initial.rates.magnitude_deg_s: checkpoint has 40.0, this run 50.0" in str(error.value)
+    assert error.value.issues[1:] == ["cases.1.initial.rates.magnitude_deg_s: the checkpoint was made with 40, got 50"]
 
 
 def test_cli_documents_resume_and_passes_it_through(tmp_path, monkeypatch, capsys):

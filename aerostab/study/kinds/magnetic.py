@@ -43,10 +43,11 @@ realisation indices, and the records), beside a ``manifest.json`` that holds the
 records depend on (:func:`checkpoint_inputs`), their hash and a hash of the built model,
 controller, cyclogram and initial states (the helpers of :mod:`aerostab.montecarlo.ensemble`).
 A resumed run loads the finished chunks and computes only the others; a manifest that does not
-match raises :class:`~aerostab.montecarlo.CheckpointMismatchError` naming the keys that differ.
-Without ``--resume`` a run starts over. The missing chunks run exactly as in an uninterrupted run
-(the same lanes, padding and chunk size, the latter taken from the manifest), so a resumed run
-gives the same bits.
+match is refused (:func:`aerostab.montecarlo.ensemble.resume_refused`: a StudyError, exit 2) naming
+the dotted keys that differ. A chunk file that cannot be read (truncated, corrupt) is computed
+again, with a warning that names it. Without ``--resume`` a run starts over. The missing chunks
+run exactly as in an uninterrupted run (the same lanes, padding and chunk size, the latter taken
+from the manifest), so a resumed run gives the same bits.
 """
 
 import dataclasses
@@ -68,7 +69,6 @@ from aerostab.detumbling import DetumblingSteps, simulate_detumbling
 from aerostab.dynamics import STATE_SIZE, initial_state
 from aerostab.montecarlo.dispersions import realisation_keys, sample_batch
 from aerostab.montecarlo.ensemble import (
-    CheckpointMismatchError,
     chunk_path,
     finished_chunks,
     load_chunk,
@@ -406,13 +406,16 @@ def _compute_chunk(group: _Group, start: int, stop: int) -> dict:
 
 
 def _load_group_chunk(group: _Group, start: int, stop: int) -> dict:
+    from aerostab.montecarlo.ensemble import resume_refused
+
     lanes = np.arange(start, stop)
     shapes = _chunk_shapes(lanes.size, int(np.count_nonzero(lanes % group.n_real == 0)))
     path = chunk_path(group.directory, start, stop)
     part = load_chunk(path, lanes, shapes)
     n_records = part["time_s"].size
     if any(part[name].shape[1] != n_records for name in ("rate_deg_s", "alpha_deg", "kinetic_energy_J", "dipole_A_m2")):
-        raise CheckpointMismatchError(f"checkpoint {path}: its records do not match its {n_records} record times")
+        message = f"--resume: checkpoint {path}: its records do not match its {n_records} record times"
+        raise resume_refused([f"{message}; remove it, or run without --resume to start over"])
     return part
 
 
@@ -423,9 +426,10 @@ def run_detumbling_cases(cases, context, kind_name: str) -> list[CaseRun]:
     ``<checkpoint_dir>/group_<k>/`` (:mod:`aerostab.montecarlo.ensemble`'s chunk files and
     manifest; the manifest holds :func:`checkpoint_inputs`, their hash and a hash of the built
     model, controller, cyclogram and initial states); ``context.resume`` loads the finished
-    chunks and computes only the others, or raises
-    :class:`~aerostab.montecarlo.CheckpointMismatchError` naming the inputs that differ.
+    chunks and computes only the others (and those whose file cannot be read), or refuses
+    (:func:`~aerostab.montecarlo.ensemble.resume_refused`) naming the inputs that differ.
     """
+    from aerostab.montecarlo.ensemble import load_finished_chunks, resume_refused
 
     grouped: dict[str, list[int]] = {}
     for index, case in enumerate(cases):
@@ -446,12 +450,15 @@ def run_detumbling_cases(cases, context, kind_name: str) -> list[CaseRun]:
     n_failed = 0
     for group, done, todo in plan:
         parts: dict[int, dict] = {}
-        for start, stop in done:
-            parts[start] = _load_group_chunk(group, start, stop)
-            n_failed += int(np.count_nonzero(parts[start]["failed"]))
+        loaded, redo = load_finished_chunks(
+            group.directory, done, lambda path, start, stop, group=group: _load_group_chunk(group, start, stop)
+        )
+        for (start, stop), part in loaded.items():
+            parts[start] = part
+            n_failed += int(np.count_nonzero(part["failed"]))
             bar.set_postfix(failed=n_failed, refresh=False)
             bar.update(stop - start)
-        for start, stop in todo:
+        for start, stop in sorted(todo + redo):
             parts[start] = _compute_chunk(group, start, stop)
             if group.directory is not None:
                 save_chunk(group.directory, start, stop, np.arange(start, stop), parts[start])
@@ -461,9 +468,8 @@ def run_detumbling_cases(cases, context, kind_name: str) -> list[CaseRun]:
         ordered = [parts[start] for start in sorted(parts)]
         time_s = ordered[0]["time_s"]
         if not all(np.array_equal(part["time_s"], time_s) for part in ordered):
-            raise CheckpointMismatchError(
-                f"checkpoints in {group.directory} have other record times than this run; run without resume"
-            )
+            message = f"--resume: checkpoints in {group.directory} have other record times than this run"
+            raise resume_refused([f"{message}; run without --resume to start over"])
         stacked = {name: np.concatenate([part[name] for part in ordered]) for name in ordered[0] if name != "time_s"}
         first_records = {
             int(lane // group.n_real): (energy, dipole)
