@@ -311,7 +311,7 @@ def structure_issues(value, path: str = "", depth: int = 1) -> list[str]:
             kind = type(child)
             if not mapping:  # key: the index in the list
                 child_level = level + 1
-            elif type(key) is str:
+            elif isinstance(key, str):
                 child_level = level + 1 + key.count(".")
             else:
                 issues.append((_dotted_path(place) or "(top level)", f"keys must be strings, got {_one_line(key)}"))
