@@ -51,6 +51,7 @@ from aerostab.study.errors import (
     unwrap_annotation,
 )
 from aerostab.study.kinds import KINDS, StudyKind
+from aerostab.study.limits import CONFIRM_KEY, size_issues
 from aerostab.study.schema import (
     CASE_KEYS,
     COMMON_SECTIONS,
@@ -845,7 +846,11 @@ def load_study(source, overrides: Iterable[str] = ()) -> ResolvedStudy:
     if issues:
         raise StudyError(issues, where)
     cases = [ResolvedCase(spec.label, study) for spec, study, _ in per_case]
-    issues = [join_issue(path, message) for path, message in kind.check_study(cases)]
+    checked = kind.check_study(cases)
+    if not checked:  # only a study that holds together can be sized
+        confirmed = bool(getattr(cases[0].study, CONFIRM_KEY, False))
+        checked = size_issues(kind.size_estimate(cases), confirmed)
+    issues = [join_issue(path, message) for path, message in checked]
     if issues:
         raise StudyError(issues, where)
     return ResolvedStudy(kind, cases, has_cases, where, overrides)
