@@ -7,6 +7,7 @@ sentences that state the expected type or the allowed range read from the schema
 """
 
 import difflib
+import itertools
 import types
 import typing
 from typing import Annotated, Literal, Union
@@ -25,10 +26,25 @@ class StudyError(ValueError):
         super().__init__("\n".join(self.issues))
 
 
+def abbreviated(value, items: int = 30):
+    """``value`` with every list and mapping cut to its first ``items`` entries (and strings to ``4 · items``
+    characters): it prints the same first ``2 · items`` characters as ``value`` (each entry takes at least
+    2), without formatting a huge value whole."""
+    if isinstance(value, dict):
+        return {key: abbreviated(item, items) for key, item in itertools.islice(value.items(), items)}
+    if isinstance(value, list | tuple):
+        return [abbreviated(item, items) for item in value[:items]]
+    if isinstance(value, str) and len(value) > 4 * items:
+        return value[: 4 * items]
+    return value
+
+
 def format_value(value, limit: int = 80) -> str:
-    """A value as the user wrote it (YAML-like): ``-5``, ``'abc'``, ``[1, 2]``, ``true``."""
+    """A value as the user wrote it (YAML-like): ``-5``, ``'abc'``, ``[1, 2]``, ``true`` (at most ``limit``
+    characters; a huge value is cut before it is formatted)."""
     if isinstance(value, BaseModel):
         value = value.model_dump()
+    value = abbreviated(value, items=limit // 2 + 1)
     if isinstance(value, bool):
         text = "true" if value else "false"
     elif value is None:

@@ -562,18 +562,8 @@ def flatten_sweep(sweep: Mapping, prefix: str = "") -> dict:
     return result
 
 
-def _abbreviated(value, items: int = 30):
-    """``value`` with every list and mapping cut to its first ``items`` entries: it prints the same first
-    60 characters as ``value`` (each entry takes at least 3), without formatting a huge value whole."""
-    if isinstance(value, Mapping):
-        return {key: _abbreviated(item, items) for key, item in itertools.islice(value.items(), items)}
-    if isinstance(value, list | tuple):
-        return [_abbreviated(item, items) for item in value[:items]]
-    return value
-
-
 def format_label_value(value) -> str:
-    text = format_value(_abbreviated(value), limit=60)
+    text = format_value(value, limit=60)
     return text[1:-1] if isinstance(value, str) else text
 
 

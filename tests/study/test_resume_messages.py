@@ -20,7 +20,7 @@ from aerostab.montecarlo.dispersions import AngleDispersion, NormalRates, TipOff
 from aerostab.montecarlo.ensemble import CheckpointMismatchError, run_ensemble
 from aerostab.simulate import Integrator
 from aerostab.study import StudyError, load_study
-from aerostab.study.kinds import alpha_max_cdf, magnetic
+from aerostab.study.kinds import magnetic
 from aerostab.study.kinds.base import RunContext
 from aerostab.study.kinds.magnetic import run_detumbling_cases
 
@@ -266,14 +266,13 @@ def test_cli_resume_of_a_changed_alpha_max_cdf_study_exits_2(tmp_path, monkeypat
     calls = _interrupt_ensemble(monkeypatch, after=99)
     assert cli.main([*command, "--resume", "--set", "orbit.altitude_km=380"]) == 2
     err = capsys.readouterr().err
-    assert f"--resume: the checkpoints in {checkpoint} belong to a different run" in err
+    assert "orbit.altitude_km: the checkpoint was made with 330, got 380" in err
     assert "internal error" not in err and calls == []
     assert not (tmp_path / "out").exists() and (checkpoint / "chunk_0_2.npz").exists()  # the checkpoint is kept
 
 
-def test_cli_names_the_keys_when_the_kind_stores_the_study(tmp_path, monkeypatch, capsys):
-    """The kind passing its study's values as the fingerprint (the manifest then stores them)."""
-    monkeypatch.setattr(alpha_max_cdf, "_fingerprint", lambda study: study.model_dump(mode="json"))
+def test_cli_names_every_key_that_differs_then_resumes(tmp_path, monkeypatch, capsys):
+    """The kind passes its study's values as the fingerprint; the manifest stores them by dotted key."""
     command = _cli_study(tmp_path, ALPHA_STUDY)
     _interrupt_ensemble(monkeypatch)
     assert cli.main(command) == 1

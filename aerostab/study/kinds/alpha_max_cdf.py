@@ -37,7 +37,6 @@ Per case (SPEC §8, §9 item 4; paper Fig. 3):
 """
 
 import functools
-import hashlib
 import math
 from typing import Literal
 
@@ -196,8 +195,10 @@ def half_normal_cdf(alpha_rad, *, m0, k_s, alpha0, sigma):
     ).reshape(np.shape(alpha_rad))
 
 
-def _fingerprint(study) -> str:
-    return hashlib.sha256(study.model_dump_json().encode()).hexdigest()[:16]
+def _fingerprint(study) -> dict:
+    """The case's values (JSON-able): the checkpoint stores them by dotted key with their hash, so that
+    ``--resume`` of a changed study names the keys that differ."""
+    return study.model_dump(mode="json")
 
 
 def _planar_issues(sections) -> list[tuple[str, str]]:
