@@ -19,7 +19,7 @@ import pytest
 import yaml
 
 from aerostab import cli
-from aerostab.study import StudyError, load_study, loader
+from aerostab.study import StudyError, cases, load_study, loader, yaml_reading
 from aerostab.study.errors import format_value
 from aerostab.study.loader import MAX_CASES, MAX_DEPTH, MAX_VALUES, parse_override, parse_yaml
 
@@ -147,7 +147,7 @@ def test_nan_is_still_a_float():
 def test_safe_loader_itself_is_left_alone():
     """The resolvers are copied and filtered, not removed from SafeLoader's shared dicts."""
     assert yaml.safe_load("a: 010\nb: yes\nc: 0x12C\n") == {"a": 8, "b": True, "c": 300}
-    for first, resolvers in loader._StudyLoader.yaml_implicit_resolvers.items():
+    for first, resolvers in yaml_reading._StudyLoader.yaml_implicit_resolvers.items():
         assert resolvers is not yaml.SafeLoader.yaml_implicit_resolvers.get(first)
 
 
@@ -461,7 +461,7 @@ def test_directories_devices_and_huge_files_are_refused(tmp_path, write):
             assert issues_of("/dev/zero") == ["/dev/zero: is a character device, not a study file (a YAML file)"]
     big = tmp_path / "big.yaml"
     with open(big, "wb") as handle:  # sparse: no 10 MB written
-        handle.truncate(loader.MAX_FILE_BYTES + 1)
+        handle.truncate(yaml_reading.MAX_FILE_BYTES + 1)
     assert issues_of(big) == [f"{big}: is larger than 10 MB; a study file is a few kB"]
     assert issues_of(tmp_path / "none.yaml") == [f"{tmp_path / 'none.yaml'}: no such study file"]
     bad = tmp_path / "latin1.yaml"
@@ -498,7 +498,7 @@ def test_astronomical_sweeps_are_refused_before_expansion(base_study, monkeypatc
     def product(*args):
         raise AssertionError("the combinations were formed")
 
-    monkeypatch.setattr(loader, "itertools", types.SimpleNamespace(product=product, islice=loader.itertools.islice))
+    monkeypatch.setattr(cases, "itertools", types.SimpleNamespace(product=product, islice=cases.itertools.islice))
     base_study["sweep"] = {f"initial.rates.deg_s.{axis}": list(range(10)) for axis in "xyz"}
     base_study["sweep"].update({f"orbit.k{i}": list(range(10)) for i in range(3)})
     with time_limit(20):
@@ -521,7 +521,7 @@ def test_astronomical_sweeps_are_refused_before_expansion(base_study, monkeypatc
 
 
 def test_the_case_cap_counts_cases_times_sweep(base_study, monkeypatch):
-    monkeypatch.setattr(loader, "MAX_CASES", 4)
+    monkeypatch.setattr(cases, "MAX_CASES", 4)
     base_study["cases"] = [{"label": "a"}, {"label": "b"}]
     base_study["sweep"] = {"orbit.altitude_km": [300, 400]}
     assert len(load_study(base_study).cases) == 4
