@@ -172,6 +172,32 @@ def validate_case(raw: Mapping, kind: StudyKind | None) -> tuple[StudyBase | Non
     return study.model_copy(update={"spacecraft": study.spacecraft.model_copy(update=values)}), []
 
 
+def _given(mapping: Mapping, path: str) -> bool:
+    """Whether the dotted ``path`` (list indices dropped) names a key written in ``mapping``."""
+    node = mapping
+    for part in path.split("."):
+        part = part.split("[")[0]
+        if not isinstance(node, Mapping) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def base_value_issues(base: Mapping, kind: StudyKind | None) -> list[tuple[str, str]]:
+    """Wrong values written in the base of a study with cases or a sweep, even where every case overrides them.
+
+    Only the values' own types and ranges: a key the base leaves out (each case gives it) or a
+    check across keys (the cases change them) is not a problem of the base.
+    """
+    model = kind.study_model if kind is not None else StudyBase
+    try:
+        model.model_validate(dict(base))
+        return []
+    except ValidationError as error:
+        pairs = issues_from_validation_error(error, model, top_level_extra=CASE_KEYS)
+    return [(path, message) for path, message in pairs if message != "required key is missing" and _given(base, path)]
+
+
 def load_study(source, overrides: Iterable[str] = ()) -> ResolvedStudy:
     """Read, override, expand and validate a study (a path or a mapping); raise StudyError.
 
@@ -233,6 +259,11 @@ def load_study(source, overrides: Iterable[str] = ()) -> ResolvedStudy:
         for path, message in case_issues:
             if (path, message) not in common:
                 issues.append(f"{spec.origin}: {join_issue(path, message)}")
+    if has_cases and not issues:  # a wrong value that every case happens to override is still wrong
+        issues += [
+            f"{join_issue(path, message)} (in the study's base; the cases override it)"
+            for path, message in base_value_issues(base, kind)
+        ]
     if issues:
         raise StudyError(issues, where)
     cases = [ResolvedCase(spec.label, study) for spec, study, _ in per_case]

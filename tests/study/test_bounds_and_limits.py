@@ -213,3 +213,26 @@ def test_chunk_constants_mirror_the_engines():
 
     assert alpha_max_cdf.CHUNK_BYTES_PER_LANE == ensemble.BYTES_PER_REALISATION
     assert alpha_max_cdf.DEFAULT_CHUNK_LANES == ensemble.DEFAULT_MAX_CHUNK_SIZE
+
+
+# ---------------------------------------------------------------------------------------------
+# A wrong value that every case overrides
+
+
+def test_wrong_base_value_is_reported_although_every_case_overrides_it():
+    mapping = with_value(study("trajectory_samsat_qb50"), "simulation.horizon_s", -5)
+    mapping["sweep"] = {"simulation.horizon_s": [100, 200]}
+    (issue,) = issues_of(mapping)
+    assert issue.startswith("simulation.horizon_s: must be greater than 0") and "the cases override it" in issue
+    mapping["simulation"]["horizon_s"] = 300
+    assert len(load_study(mapping).cases) == 2
+
+
+def test_base_may_leave_out_what_every_case_gives():
+    mapping = study("trajectory_samsat_qb50")
+    del mapping["orbit"]
+    mapping["cases"] = [
+        {"label": "low", "orbit": {"altitude_km": 300}},
+        {"label": "high", "orbit": {"altitude_km": 400}},
+    ]
+    assert [case.label for case in load_study(mapping).cases] == ["low", "high"]
