@@ -10,6 +10,12 @@ import numpy as np
 
 from aerostab.constants import DEFAULT_DRAG_COEFFICIENT
 
+#: Smallest principal moment of inertia accepted [kg·m²] (a gram at a millimetre): below it the
+#: aerodynamic accelerations are beyond any step size.
+MIN_PRINCIPAL_INERTIA_KG_M2 = 1e-9
+#: Largest moment of inertia of any kind accepted [kg·m²] (a space station's is some 1e8).
+MAX_INERTIA_KG_M2 = 1e9
+
 #: The values that describe a spacecraft, in the order of :class:`aerostab.spacecraft.Spacecraft`.
 SPACECRAFT_KEYS = ("size_m", "mass_kg", "inertia_kg_m2", "cp_offset_m", "drag_coefficient")
 
@@ -30,7 +36,8 @@ def check_spacecraft_values(
 
     Checks: positive sides, mass and drag coefficient; a symmetric, positive-definite
     inertia tensor whose principal moments satisfy the triangle inequalities
-    (J1 + J2 ≥ J3 for every permutation); a CP offset inside the box.
+    (J1 + J2 ≥ J3 for every permutation), are at least :data:`MIN_PRINCIPAL_INERTIA_KG_M2` and
+    at most m·D² (all the mass inside the box of diagonal D); a CP offset inside the box.
     """
     size = np.asarray(size_m, dtype=float)
     if size.shape != (3,) or not np.all(np.isfinite(size)) or np.any(size <= 0):
@@ -48,6 +55,19 @@ def check_spacecraft_values(
     principal = np.linalg.eigvalsh(inertia)
     if np.any(principal <= 0):
         raise SpacecraftError("inertia_kg_m2", f"principal moments must be positive, got {principal.tolist()} kg·m²")
+    if np.any(principal < MIN_PRINCIPAL_INERTIA_KG_M2):
+        raise SpacecraftError(
+            "inertia_kg_m2",
+            f"principal moments must be at least {MIN_PRINCIPAL_INERTIA_KG_M2:g} kg·m², got {principal.tolist()} kg·m²",
+        )
+    # every mass element lies in the box, at most its diagonal D from the centre of mass: J <= m·D²
+    largest = mass * float(np.sum(size**2))
+    if np.any(principal > largest * (1 + 1e-12)):
+        raise SpacecraftError(
+            "inertia_kg_m2",
+            f"principal moments {principal.tolist()} kg·m² exceed m·D² = {largest:.4g} kg·m², the most that mass_kg "
+            f"= {mass:g} kg can have inside the box (D its diagonal): no body of this mass and size has this inertia",
+        )
     j1, j2, j3 = np.sort(principal)
     if j1 + j2 < j3 * (1 - 1e-12):
         raise SpacecraftError(

@@ -17,11 +17,26 @@ from pydantic import BaseModel, ValidationError
 from pydantic.fields import FieldInfo
 
 
+def one_line(text: str) -> str:
+    """``text`` on one line: line breaks, tabs and other unprintable characters written as escapes (``\\n``)."""
+    if text.isprintable():
+        return text
+    return "".join(char if char.isprintable() else repr(char)[1:-1] for char in text)
+
+
+def shown_key(key) -> str:
+    """A key as a part of a dotted path: as written, or quoted when it is empty, holds a dot or cannot be printed."""
+    text = str(key)
+    if not text or "." in text or ": " in text or not text.isprintable() or text != text.strip():
+        return repr(text)
+    return text
+
+
 class StudyError(ValueError):
-    """A study file or an option is wrong. ``issues``: one line per problem."""
+    """A study file or an option is wrong. ``issues``: one line per problem (made one line if it was not)."""
 
     def __init__(self, issues, source: str | None = None):
-        self.issues = list(issues)
+        self.issues = [one_line(str(issue)) for issue in issues]
         self.source = source
         super().__init__("\n".join(self.issues))
 
@@ -228,7 +243,7 @@ def message_for(error: dict, model: type[BaseModel], top_level_extra=()) -> tupl
     if kind == "extra_forbidden":
         place = locate(model, loc[:-1])
         key = str(loc[-1])
-        path = ".".join(place.parts + [key])
+        path = ".".join(place.parts + [shown_key(key)])
         allowed = allowed_keys(place.annotation) + (list(top_level_extra) if not place.parts else [])
         return path, unknown_key_message(key, allowed)
     place = locate(model, loc)

@@ -397,7 +397,7 @@ class SpacecraftSection(Section):
     )
     drag_coefficient: float | None = option(
         None,
-        gt=0,
+        ge=0.5,
         le=5,
         description="Free-molecular drag coefficient c0 (2.2: totally inelastic impact; free-molecular values lie "
         "between about 2 and 4).",
@@ -447,6 +447,14 @@ class Axes(Section):
     z: float = option(0.0, description="Component along body z.")
 
 
+class BiasAxes(Axes):
+    """A magnetometer bias per body axis [nT]."""
+
+    x: float = option(0.0, ge=-1e7, le=1e7, description="Component along body x (the long axis).")
+    y: float = option(0.0, ge=-1e7, le=1e7, description="Component along body y.")
+    z: float = option(0.0, ge=-1e7, le=1e7, description="Component along body z.")
+
+
 class ResidualDipoleAxes(Axes):
     """The residual dipole per body axis [A·m²]."""
 
@@ -456,11 +464,11 @@ class ResidualDipoleAxes(Axes):
 
 
 class DirectionAxes(Axes):
-    """A direction in body axes (normalised; need not be a unit vector)."""
+    """A direction in body axes (normalised; need not be a unit vector, but at least 1e-6 long)."""
 
-    x: float = option(0.0, description="Component along body x (the long axis; roll).")
-    y: float = option(0.0, description="Component along body y.")
-    z: float = option(1.0, description="Component along body z.")
+    x: float = option(0.0, ge=-1e6, le=1e6, description="Component along body x (the long axis; roll).")
+    y: float = option(0.0, ge=-1e6, le=1e6, description="Component along body y.")
+    z: float = option(1.0, ge=-1e6, le=1e6, description="Component along body z.")
 
 
 class ExponentialAtmosphereSection(Section):
@@ -906,9 +914,13 @@ def semantic_issues(sections: dict, taken=None) -> list[tuple[str, str]]:
     initial = sections.get("initial")
     if initial is not None and initial.rates.law == "tumbling" and initial.rates.direction == "fixed":
         axis = initial.rates.axis
-        if axis.x == axis.y == axis.z == 0:
+        if math.hypot(axis.x, axis.y, axis.z) < 1e-6:
             issues.append(
-                ("initial.rates.axis", "must not be the zero vector when direction is fixed, got {x: 0, y: 0, z: 0}")
+                (
+                    "initial.rates.axis",
+                    "must be at least 1e-6 long when direction is fixed (it is normalised), got "
+                    f"{format_value(axis.model_dump())}",
+                )
             )
     simulation = sections.get("simulation")
     if isinstance(simulation, SimulationSection):

@@ -236,3 +236,57 @@ def test_base_may_leave_out_what_every_case_gives():
         {"label": "high", "orbit": {"altitude_km": 400}},
     ]
     assert [case.label for case in load_study(mapping).cases] == ["low", "high"]
+
+
+# ---------------------------------------------------------------------------------------------
+# More absurd values the fuzz found accepted
+
+
+@pytest.mark.parametrize(
+    "source, dotted, value, key",
+    [
+        ("quickstart", "spacecraft.inertia_kg_m2", [1e300] * 3, "spacecraft.inertia_kg_m2"),
+        ("quickstart", "spacecraft.inertia_kg_m2", [1e-300] * 3, "spacecraft.inertia_kg_m2"),
+        ("quickstart", "spacecraft.drag_coefficient", 1e-300, "spacecraft.drag_coefficient"),
+        ("bdot_monte_carlo", "magnetometer.bias_nT.x", 1e300, "magnetometer.bias_nT.x"),
+        ("bdot_monte_carlo", "magnetometer.sample_interval_s", 1e-300, "magnetometer.sample_interval_s"),
+        ("bdot_monte_carlo", "magnetometer.resolution_nT", 1e-300, "magnetometer.resolution_nT"),
+        ("bdot_monte_carlo", "control.bdot.dt_compute_s", 1e-300, "control.bdot.dt_compute_s"),
+        ("bdot_monte_carlo", "simulation.output_step_s", 1e-300, "simulation.output_step_s"),
+        ("moment_characteristic", "moment.k_s", [1e300], "moment.k_s[0]"),
+        ("fig2_torque_ratio", "map.density_ratio", 1e300, "map.density_ratio"),
+        ("fig5_critical_rates", "critical.reference_roll_rate_deg_s", 1e300, "critical.reference_roll_rate_deg_s"),
+        ("fig1_orbit_decay", "decay.step_days", 1e-300, "decay.step_days"),
+    ],
+)
+def test_more_absurd_values_are_refused(source, dotted, value, key):
+    issues = issues_of(with_value(study(source), dotted, value))
+    assert any(line.startswith(f"{key}:") for line in issues), issues
+
+
+def test_inertia_beyond_what_the_mass_can_have_in_the_box():
+    """J <= m·D²: SamSat-QB50's 2 kg in 0.3 × 0.1 × 0.1 m can have at most 2·0.11 = 0.22 kg·m²."""
+    from aerostab.spacecraft_values import SpacecraftError, check_spacecraft_values
+
+    check_spacecraft_values([0.3, 0.1, 0.1], 2.0, [0.11, 0.22, 0.22], 0.05)  # at the bound
+    with pytest.raises(SpacecraftError, match=r"exceed m·D² = 0\.22 kg·m²"):
+        check_spacecraft_values([0.3, 0.1, 0.1], 2.0, [0.12, 0.23, 0.23], 0.05)
+
+
+def test_tumbling_axis_too_short_to_normalise():
+    mapping = study("bdot_10_and_90")
+    mapping["initial"]["rates"] = {"law": "tumbling", "magnitude_deg_s": 10, "axis": {"x": 1e-300, "y": 0, "z": 0}}
+    assert any(line.startswith("initial.rates.axis: must be at least 1e-6 long") for line in issues_of(mapping))
+
+
+def test_every_problem_is_one_line_and_odd_keys_are_quoted(tmp_path, capsys):
+    path = tmp_path / "odd.yaml"
+    path.write_text("name: x\nkind: trajectory\n'': 1\norbit: {'': 1, altitude_km: 330}\n? 'two\n\n  lines'\n: 1\n")
+    assert cli.main(["validate", str(path), "--set", "orbit.altitude_km.deep=a\nb"]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    count = int(lines[0].split(": ")[-1].split()[0])
+    assert len(lines) == 1 + count, lines
+    issues = issues_of({"name": "x", "kind": "trajectory", "": 1, "orbit": {"": 1, "altitude_km": 330}})
+    assert any(line.startswith("'': unknown key") for line in issues) and any(
+        line.startswith("orbit.'': unknown key") for line in issues
+    )

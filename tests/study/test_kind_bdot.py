@@ -208,7 +208,10 @@ def test_delay_below_the_minimum_names_the_key_and_the_range():
         (["magnetometer.noise_std_nT=-1"], "magnetometer.noise_std_nT: must be between 0 and 1000000"),
         (["simulation.horizon_s=0.5"], "simulation.horizon_s: must be at least one control cycle"),
         (["detumbling.rate_threshold_deg_s=0"], "detumbling.rate_threshold_deg_s: must be greater than 0"),
-        (["initial.rates.axis={x: 0, y: 0, z: 0}"], "initial.rates.axis: must not be the zero vector"),
+        (
+            ["initial.rates.axis={x: 0, y: 0, z: 0}"],
+            "initial.rates.axis: must be at least 1e-6 long when direction is fixed",
+        ),
         (
             ["environment.torques=[aerodynamic, residual_dipole]", "environment.magnetic_field=none"],
             "environment.magnetic_field: the torques residual_dipole need",

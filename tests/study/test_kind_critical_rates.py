@@ -113,7 +113,10 @@ def _issues(study):
         ({"altitudes_km": {"min": 200, "max": 300, "step": 0}}, "critical.altitudes_km.step: must be greater than 0"),
         ({"altitudes_km": 250}, "critical.altitudes_km: must be a list of numbers or a mapping {min, max, step}"),
         ({"altitudes_km": []}, "critical.altitudes_km: must be a non-empty list of numbers"),
-        ({"reference_roll_rate_deg_s": -1}, "critical.reference_roll_rate_deg_s: must be greater than 0, got -1"),
+        (
+            {"reference_roll_rate_deg_s": -1},
+            "critical.reference_roll_rate_deg_s: must be greater than 0 and at most 1000, got -1",
+        ),
         ({"altitude_km": [250]}, "critical.altitude_km: unknown key (did you mean 'altitudes_km'?)"),
     ],
 )

@@ -133,7 +133,7 @@ def _issues(study):
         ({"rates": {"law": "rayleigh", "max_deg_s": [1]}}, "design.rates.sigma_deg_s: required key is missing"),
         (
             {"rates": {"law": "rayleigh", "sigma_deg_s": [0.1, -1]}},
-            "design.rates.sigma_deg_s[1]: must be greater than 0, got -1",
+            "design.rates.sigma_deg_s[1]: must be greater than 0 and at most 1000, got -1",
         ),
         (
             {"altitude_km": {"min": 250, "max": 1300, "step": 50}},

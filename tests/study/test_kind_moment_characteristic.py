@@ -110,7 +110,7 @@ def _issues(study):
 @pytest.mark.parametrize(
     ("change", "expected"),
     [
-        ({"moment": {"k_s": [0, 3]}}, "moment.k_s[0]: must be greater than 0, got 0"),
+        ({"moment": {"k_s": [0, 3]}}, "moment.k_s[0]: must be greater than 0 and at most 100, got 0"),
         ({"moment": {"k_s": [3, 3.0]}}, "moment.k_s[1]: repeats an earlier k_s, got 3"),
         ({"moment": {"k_s": []}}, "moment.k_s: must list at least one k_s, got []"),
         ({"moment": {"k_s": ["3"]}}, "moment.k_s[0]: must be a number, got '3'"),

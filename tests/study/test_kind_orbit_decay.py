@@ -131,7 +131,10 @@ def _with_satellite(**entry):
             _with_satellite(spacecraft={"preset": "samsat-qb50"}, attitude="spinning"),
             ["decay.satellites[2].attitude: must be one of 'stabilised', 'tumbling', got 'spinning'"],
         ),
-        (_with_satellite(mass_kg=-1, area_m2=3), ["decay.satellites[2].mass_kg: must be greater than 0, got -1"]),
+        (
+            _with_satellite(mass_kg=-1, area_m2=3),
+            ["decay.satellites[2].mass_kg: must be between 0.01 and 100000, got -1"],
+        ),
         (_with_satellite(mass_kg=600, area_m2=3, colour="red"), None),
     ],
 )

@@ -131,7 +131,7 @@ def _issues(study):
         ),
         ("altitude_km", [300, 1300, 10], "map.altitude_km[1]: must be between 100 and 1200 for atmosphere"),
         ("relative_margin", [0, 0.5, 0.1], "map.relative_margin: must lie in (0, 0.5]"),
-        ("scale", [0, 10], "map.scale[0]: must be greater than 0, got 0"),
+        ("scale", [0, 10], "map.scale[0]: must be greater than 0 and at most 100, got 0"),
         ("spacecraft", {"preset": "samsat-qb50", "cp_offset_m": 0.2}, "map.spacecraft.cp_offset_m: must be between"),
         ("spacecraft", {"mass_kg": 2}, "map.spacecraft.size_m: required when no preset is given"),
         ("altitude", [1, 2, 3], "map.altitude: unknown key (did you mean 'altitude_km'?)"),

@@ -19,7 +19,15 @@ import numpy as np
 
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.limits import SizeEstimate
-from aerostab.study.schema import Section, ValuesOrRange, grid_altitude_issues, grid_size, grid_values, option
+from aerostab.study.schema import (
+    MAX_RATE_DEG_S,
+    Section,
+    ValuesOrRange,
+    grid_altitude_issues,
+    grid_size,
+    grid_values,
+    option,
+)
 
 
 @functools.cache
@@ -85,6 +93,7 @@ class CriticalSection(Section):
     reference_roll_rate_deg_s: float | None = option(
         None,
         gt=0,
+        le=MAX_RATE_DEG_S,
         description="A roll rate ω_x to draw and to intersect with the curves (e.g. 0.4 °/s of the paper's Fig. 4).",
         default_text="none",
     )

@@ -22,9 +22,11 @@ from typing import Annotated, Literal, Union
 import numpy as np
 from pydantic import Field
 
+from aerostab.spacecraft_values import MAX_INERTIA_KG_M2
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.limits import SizeEstimate
 from aerostab.study.schema import (
+    MAX_RATE_DEG_S,
     GridRange,
     Section,
     ValuesOrRange,
@@ -149,11 +151,11 @@ class DesignSection(Section):
     nomogram: NomogramSection = option(default_factory=NomogramSection, description="Right-hand panel: d against Δx.")
 
 
-def _positive_list_issues(path: str, values) -> list[tuple[str, str]]:
+def _positive_list_issues(path: str, values, high: float) -> list[tuple[str, str]]:
     issues = [] if values else [(path, "must list at least one value, got []")]
     for index, value in enumerate(values):
-        if not value > 0:
-            issues.append((f"{path}[{index}]", f"must be greater than 0, got {value:g}"))
+        if not 0 < value <= high:
+            issues.append((f"{path}[{index}]", f"must be greater than 0 and at most {high:g}, got {value:g}"))
     return issues
 
 
@@ -186,9 +188,9 @@ class DesignBoundKind(StudyKind):
                     )
                 )
         rate_key = _LAW_KEYS[section.rates.law][0]
-        issues += _positive_list_issues(f"design.rates.{rate_key}", getattr(section.rates, rate_key))
+        issues += _positive_list_issues(f"design.rates.{rate_key}", getattr(section.rates, rate_key), MAX_RATE_DEG_S)
         issues += _positive_list_issues(
-            "design.nomogram.transverse_inertia_kg_m2", section.nomogram.transverse_inertia_kg_m2
+            "design.nomogram.transverse_inertia_kg_m2", section.nomogram.transverse_inertia_kg_m2, MAX_INERTIA_KG_M2
         )
         return issues
 

@@ -20,7 +20,7 @@ from aerostab.control.defaults import (
 )
 from aerostab.study.errors import format_value
 from aerostab.study.limits import SizeEstimate, padded
-from aerostab.study.schema import Axes, MonteCarloSection, Section, option
+from aerostab.study.schema import BiasAxes, MonteCarloSection, Section, option
 from aerostab.torques.rod_loops import CUBESAT_ROD_VOLUME_M3, ROD_LOOPS
 
 #: Default gain k [A·m²·s/T]: the command saturates (0.1 A·m²) once |Ḃ| exceeds 5e-6 T/s, i.e. from
@@ -49,15 +49,15 @@ class BdotSection(Section):
     )
     dt_measure_s: float = option(
         1.0,
-        gt=0,
+        ge=1e-3,
         le=60,
         description="Δm: measurement interval; the magnetometer is sampled every magnetometer.sample_interval_s "
         "(at least 3 samples) and Ḃ is the derivative of their least-squares quadratic at the last one.",
     )
-    dt_compute_s: float = option(0.1, gt=0, le=60, description="Δc: computing the dipole, coils still off.")
+    dt_compute_s: float = option(0.1, ge=1e-3, le=60, description="Δc: computing the dipole, coils still off.")
     dt_control_s: float = option(
         1.0,
-        gt=0,
+        ge=1e-3,
         le=600,
         description="Δctr: the coils carry the dipole, held constant while the satellite turns (too long at a high "
         "rate spins it up).",
@@ -105,16 +105,18 @@ class MagnetometerSection(Section):
     noise_std_nT: float = option(
         DEFAULT_NOISE_STD_T * 1e9, ge=0, le=1e6, description="σ_B, white Gaussian noise per axis and sample."
     )
-    resolution_nT: float = option(DEFAULT_RESOLUTION_T * 1e9, gt=0, le=1e5, description="One LSB of the reading.")
-    range_uT: float = option(DEFAULT_RANGE_T * 1e6, gt=0, le=1e5, description="Full scale ±B_range per axis.")
+    resolution_nT: float = option(DEFAULT_RESOLUTION_T * 1e9, ge=1e-3, le=1e5, description="One LSB of the reading.")
+    range_uT: float = option(
+        DEFAULT_RANGE_T * 1e6, ge=1, le=1e5, description="Full scale ±B_range per axis (Earth's field: 20-65 μT)."
+    )
     sample_interval_s: float = option(
         DEFAULT_SAMPLE_INTERVAL_S,
-        gt=0,
+        ge=1e-4,
         le=10,
         description="Spacing of the samples in the measurement interval (0.01 s: 100 Hz, the AK8963's fastest "
         "continuous mode); the integrator takes one step per sample there.",
     )
-    bias_nT: Axes = option(default_factory=Axes, description="Constant bias per body axis.")
+    bias_nT: BiasAxes = option(default_factory=BiasAxes, description="Constant bias per body axis (at most 10 mT).")
     coil_coupling_T_per_A_m2: float = option(
         DEFAULT_COIL_COUPLING_T_PER_A_M2,
         ge=0,
@@ -200,7 +202,7 @@ class DetumblingSimulationSection(Section):
     )
     output_step_s: float = option(
         10.0,
-        gt=0,
+        ge=1e-2,
         description="Spacing of the rows of detumbling.csv (the records are taken once per control cycle; the "
         "damping time uses every record). With control.mode none it is also the record interval.",
     )

@@ -73,6 +73,10 @@ def _compiled_curves():
     return jax.jit(_curves)
 
 
+#: Largest side ratio k_s = l/b (a box 100 times longer than wide is a needle, not a CubeSat).
+MAX_SIDE_RATIO = 100.0
+
+
 def k_s_key(k_s: float) -> str:
     """How a k_s value names its entry in summary.json (``3.0`` → ``"3"``, ``2.5`` → ``"2.5"``)."""
     return f"{float(k_s):g}"
@@ -107,8 +111,10 @@ class MomentCharacteristicKind(StudyKind):
             issues.append(("moment.k_s", "must list at least one k_s, got []"))
         seen = set()
         for index, value in enumerate(section.k_s):
-            if not math.isfinite(value) or value <= 0:
-                issues.append((f"moment.k_s[{index}]", f"must be greater than 0, got {value:g}"))
+            if not math.isfinite(value) or not 0 < value <= MAX_SIDE_RATIO:
+                issues.append(
+                    (f"moment.k_s[{index}]", f"must be greater than 0 and at most {MAX_SIDE_RATIO:g}, got {value:g}")
+                )
             elif k_s_key(value) in seen:
                 issues.append((f"moment.k_s[{index}]", f"repeats an earlier k_s, got {value:g}"))
             seen.add(k_s_key(value))

@@ -77,11 +77,16 @@ class SatelliteSection(Section):
 
     label: str = option(description="Name in the tables, legend and summary (unique).")
     mass_kg: float | None = option(
-        None, gt=0, description="Mass (required without `spacecraft`; overrides the spacecraft's).", default_text="none"
+        None,
+        ge=0.01,
+        le=1e5,
+        description="Mass (required without `spacecraft`; overrides the spacecraft's).",
+        default_text="none",
     )
     area_m2: float | None = option(
         None,
-        gt=0,
+        ge=1e-4,
+        le=1e4,
         description="Mean projected area normal to the flow (instead of `spacecraft` + `attitude`).",
         default_text="none",
     )
@@ -97,7 +102,7 @@ class SatelliteSection(Section):
         default_text="none",
     )
     drag_coefficient: float | None = option(
-        None, gt=0, description="c0 (default: the spacecraft's, else 2.2).", default_text="spacecraft's or 2.2"
+        None, ge=0.5, le=5, description="c0 (default: the spacecraft's, else 2.2).", default_text="spacecraft's or 2.2"
     )
     source: str = option("", description="Where the mass and area come from (copied into the results).")
 
@@ -110,7 +115,7 @@ class DecaySection(Section):
     end_altitude_km: float = option(
         150.0, ge=80, le=1200, description="The lifetime is the time to fall to this altitude."
     )
-    step_days: float = option(0.25, gt=0, le=30, description="Step of the RK4 integration and of the tables.")
+    step_days: float = option(0.25, ge=1e-4, le=30, description="Step of the RK4 integration and of the tables.")
     satellites: list[SatelliteSection] = option(
         description="The satellites to compare.", type_text="list of mappings (below)"
     )

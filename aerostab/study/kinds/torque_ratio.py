@@ -115,7 +115,7 @@ class MapSection(Section):
         range_text="each > 0",
     )
     density_ratio: float = option(
-        1.0, gt=0, description="Volumetric density of the scaled satellites over the base one's (γ)."
+        1.0, gt=0, le=100, description="Volumetric density of the scaled satellites over the base one's (γ)."
     )
 
 
@@ -153,8 +153,8 @@ class TorqueRatioKind(StudyKind):
                     )
                 )
             for index, factor in enumerate(section.scale):
-                if factor <= 0:
-                    issues.append((f"map.scale[{index}]", f"must be greater than 0, got {factor:g}"))
+                if not 0 < factor <= 100:
+                    issues.append((f"map.scale[{index}]", f"must be greater than 0 and at most 100, got {factor:g}"))
             if not section.scale:
                 issues.append(("map.scale", "must list at least one size factor, got []"))
         return issues
