@@ -8,8 +8,8 @@ the Python traceback), or a ``--out`` target that changed during the run so that
 be replaced (the results are then kept beside it, the message says where); 130 interrupted
 (Ctrl-C), 143 terminated (SIGTERM) — in both cases the partial results folder is removed.
 
-Where results go (:mod:`aerostab.results`): ``--out DIR`` (default ``results/<name>`` in the
-current directory) must not exist, be an empty folder, or be an earlier results folder of
+Where results go (:mod:`aerostab.out_dir`): ``--out DIR`` (default ``results/<name>`` in the
+current directory) must not exist yet, or be an empty folder or an earlier results folder of
 aerostab's; such a folder is replaced only with ``--overwrite``, and never when it holds files
 that aerostab did not write. ``--resume`` continues from ``.<name>.checkpoint`` beside the
 folder and, when that checkpoint exists, may replace an earlier results folder as
