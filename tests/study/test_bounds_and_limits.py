@@ -102,6 +102,7 @@ HUGE = 10**400
         ("orbit.altitude_km", HUGE, "orbit.altitude_km"),
         ("montecarlo.seed", 2**63, "montecarlo.seed"),
         ("montecarlo.realisations", HUGE, "montecarlo.realisations"),
+        ("montecarlo.realisations", 10**12, "montecarlo.realisations"),
         ("montecarlo.chunk_size", 10**12, "montecarlo.chunk_size"),
     ],
 )
