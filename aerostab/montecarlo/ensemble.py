@@ -603,6 +603,17 @@ def dotted_inputs(mapping: Mapping, prefix: str = "") -> dict:
     return json.loads(json.dumps(flat))
 
 
+def _input_differences(saved_inputs: dict, inputs: dict) -> tuple[list[str], list[tuple]]:
+    """Lines ``key: the checkpoint was made with A, got B`` for the dotted keys whose values differ, and the pairs."""
+    lines, pairs = [], []
+    for key in {**dict.fromkeys(inputs), **dict.fromkeys(saved_inputs)}:  # this run's keys first
+        mine, theirs = inputs.get(key, _MISSING), saved_inputs.get(key, _MISSING)
+        if mine != theirs:
+            lines.append(f"{key}: the checkpoint was made with {_shown(theirs)}, got {_shown(mine)}")
+            pairs.append((theirs, mine))
+    return lines, pairs
+
+
 def manifest_differences(saved: dict, manifest: dict) -> list[str]:
     """One line per difference between a checkpoint's manifest (``saved``) and this run's.
 
@@ -620,11 +631,7 @@ def manifest_differences(saved: dict, manifest: dict) -> list[str]:
         and isinstance(saved_inputs, dict)
         and saved.get("fingerprint") != manifest.get("fingerprint")
     ):
-        for key in {**dict.fromkeys(inputs), **dict.fromkeys(saved_inputs)}:  # this run's keys first
-            mine, theirs = inputs.get(key, _MISSING), saved_inputs.get(key, _MISSING)
-            if mine != theirs:
-                lines.append(f"{key}: the checkpoint was made with {_shown(theirs)}, got {_shown(mine)}")
-                explained.append((theirs, mine))
+        lines, explained = _input_differences(saved_inputs, inputs)
     inputs_differ = bool(lines)
     for key in {**dict.fromkeys(manifest), **dict.fromkeys(saved)}:
         mine, theirs = manifest.get(key, _MISSING), saved.get(key, _MISSING)
@@ -640,6 +647,31 @@ def manifest_differences(saved: dict, manifest: dict) -> list[str]:
         else:
             lines.append(f"--resume: the checkpoint's {key} is {_shown(theirs)}, this run's {_shown(mine)}")
     return lines
+
+
+def check_resumable(directory: Path, study_values: Mapping) -> None:
+    """Refuse at once (:func:`resume_refused`) to resume from ``directory`` with other study values.
+
+    For a study of several cases, each with its own checkpoint folder: called for every case
+    before any runs, so that a changed later case is reported before an earlier one is computed.
+    Only the saved ``inputs`` are compared (the rest, :func:`prepare_checkpoints` checks when the
+    case runs); a folder without a manifest, or a manifest without inputs, passes.
+    """
+    path = Path(directory) / _MANIFEST
+    try:
+        saved = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return
+    saved_inputs = saved.get("inputs") if isinstance(saved, dict) else None
+    if not isinstance(saved_inputs, dict):
+        return
+    lines, _ = _input_differences(saved_inputs, dotted_inputs(study_values))
+    if lines:
+        head = (
+            f"--resume: the checkpoints in {directory} belong to a different run; resume with the same study "
+            "and options, or run without --resume to start over"
+        )
+        raise resume_refused([head, *lines])
 
 
 def prepare_checkpoints(directory: Path, manifest: dict, resume: bool, chunk_size: int | None) -> dict:

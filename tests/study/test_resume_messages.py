@@ -293,6 +293,26 @@ def test_cli_names_every_key_that_differs_then_resumes(tmp_path, monkeypatch, ca
     assert len(calls) == 2 and (tmp_path / "out" / "summary.json").exists()
 
 
+def test_cli_checks_every_case_before_any_runs(tmp_path, monkeypatch, capsys):
+    """A changed later case is refused before the earlier, unchanged one is even loaded."""
+    study = {**ALPHA_STUDY, "cases": [{"label": "low"}, {"label": "high", "orbit.altitude_km": 400}]}
+    command = _cli_study(tmp_path, study)
+    _interrupt_ensemble(monkeypatch, after=N // CHUNK + 1)  # case "low" done, one chunk of "high"
+    assert cli.main(command) == 1
+    assert (tmp_path / ".out.checkpoint" / "1" / "chunk_0_2.npz").exists()
+    capsys.readouterr()
+    study["cases"][1]["orbit.altitude_km"] = 450
+    command = _cli_study(tmp_path, study)
+    loaded = []
+    monkeypatch.setattr(ensemble, "_load_chunk", lambda *args: loaded.append(args))
+    calls = _interrupt_ensemble(monkeypatch, after=99)
+    assert cli.main([*command, "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert "orbit.altitude_km: the checkpoint was made with 400, got 450" in err
+    assert f"{tmp_path / '.out.checkpoint' / '1'}" in err
+    assert calls == [] and loaded == []
+
+
 BDOT_STUDY = {
     "name": "test-resume-bdot",
     "kind": "bdot",

@@ -296,6 +296,11 @@ class AlphaMaxCdfKind(StudyKind):
         return total
 
     def run(self, cases, context: RunContext) -> KindOutputs:
+        if context.resume:  # every case's checkpoint checked before any case runs
+            from aerostab.montecarlo.ensemble import check_resumable
+
+            for index, case in enumerate(cases):
+                check_resumable(context.checkpoint_dir / str(index), _fingerprint(case.study))
         per_case = [_run_case(index, case, context) for index, case in enumerate(cases)]
         return _outputs([case.label for case in cases], per_case, [case.study for case in cases])
 
