@@ -5,6 +5,7 @@ name: bdot-10-and-90
 kind: bdot
 description: |
   B-dot detumbling of SamSat-QB50 from 10 and from 90 deg/s, short cyclogram (0.5 s, 0.5 s), four orbits.
+confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
   size_m: [0.3, 0.1, 0.1]

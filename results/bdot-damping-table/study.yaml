@@ -5,6 +5,7 @@ name: bdot-damping-table
 kind: bdot
 description: |
   Damping time of B-dot detumbling, SamSat-QB50 at 400 km, IGRF, 10 ... 90 deg/s about body z, dt_measure x dt_control grid, four orbits per case.
+confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
   size_m: [0.3, 0.1, 0.1]

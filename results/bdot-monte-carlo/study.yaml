@@ -5,6 +5,7 @@ name: bdot-monte-carlo
 kind: bdot
 description: |
   Distribution of the B-dot damping time of SamSat-QB50 from 30 deg/s about a random axis, 100 realisations, two orbits.
+confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
   size_m: [0.3, 0.1, 0.1]

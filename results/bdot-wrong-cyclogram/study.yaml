@@ -5,6 +5,7 @@ name: bdot-wrong-cyclogram
 kind: bdot
 description: |
   B-dot from 40 and 50 deg/s with the wrong cyclogram (dt_measure = 3 s, dt_control = 5 s) and a short one, three orbits.
+confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
   size_m: [0.3, 0.1, 0.1]

@@ -5,6 +5,7 @@ name: fig1-orbit-decay
 kind: orbit_decay
 description: |
   Decay from a 486 km circular orbit over 22 months of SamSat-218D (stabilised and tumbling), Mikhailo Lomonosov and Aist-2D (GOST 4401-81); ballistic coefficients, lifetimes, decay-rate ratios.
+confirm_large_run: false
 environment:
   atmosphere: gost4401-81
   corotation: true

@@ -5,6 +5,7 @@ name: fig2-torque-ratio
 kind: torque_ratio
 description: |
   Region of (H, relative margin) where the largest aerodynamic moment exceeds the largest gravity-gradient moment, 3U and 10x larger; ratio for SamSat-218D (486 km), SamSat-QB50 (405 km).
+confirm_large_run: false
 spacecraft:
   preset: samsat-218d
   size_m: [0.3, 0.1, 0.1]

@@ -5,6 +5,7 @@ name: fig3-alpha-max-cdf
 kind: alpha_max_cdf
 description: |
   alpha_max CDF of SamSat-QB50 at 330 km, alpha0 = 15 deg, normal tip-off 3 sigma_y = 3 sigma_z = 2.5 deg/s, 3 sigma_x = 0.5, 1.5, 2.5 deg/s, against law (11).
+confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
   size_m: [0.3, 0.1, 0.1]

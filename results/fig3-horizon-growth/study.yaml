@@ -5,6 +5,7 @@ name: fig3-horizon-growth
 kind: alpha_max_cdf
 description: |
   Growth of alpha_max with the horizon: the Fig. 3 case (3 sigma_x = 0.5 deg/s) over 0.25 to 3 orbits.
+confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
   size_m: [0.3, 0.1, 0.1]

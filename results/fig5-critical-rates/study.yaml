@@ -5,6 +5,7 @@ name: fig5-critical-rates
 kind: critical_rates
 description: |
   Critical roll rates (19)-(21) of SamSat-218D versus altitude, 200-300 km, GOST 4401-81.
+confirm_large_run: false
 spacecraft:
   preset: samsat-218d
   size_m: [0.3, 0.1, 0.1]

@@ -5,6 +5,7 @@ name: fig6-7-design-nomograms
 kind: design_bound
 description: |
   Required d = dx l b / Jn for alpha_max < alpha* (20, 30 deg) with p* = 0.95, Rayleigh tip-off, H = 250-500 km; tolerated sigma of SamSat-QB50, at 380 km in particular.
+confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
   size_m: [0.3, 0.1, 0.1]

@@ -5,6 +5,7 @@ name: hysteresis-rods
 kind: hysteresis
 description: |
   Hysteresis rods on SamSat-QB50 at 400 km: rods alone from 0.5 deg/s (12 orbits), B-dot from 30 deg/s with and without rods (two orbits).
+confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
   size_m: [0.3, 0.1, 0.1]

@@ -5,6 +5,7 @@ name: planar-law-validation
 kind: alpha_max_cdf
 description: |
   Planar limit (pitch rate only, aerodynamic torque only): spatial Monte Carlo against the exact energy-integral law for a half-normal |alpha_dot0|.
+confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
   size_m: [0.3, 0.1, 0.1]

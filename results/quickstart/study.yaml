@@ -5,6 +5,7 @@ name: quickstart
 kind: alpha_max_cdf
 description: |
   alpha_max CDF of SamSat-QB50 at 330 km, alpha0 = 15 deg, normal tip-off 3 sigma = (0.5, 2.5, 2.5) deg/s, 1000 realisations over one orbit, against law (11) (a small version of Fig. 3).
+confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
   size_m: [0.3, 0.1, 0.1]

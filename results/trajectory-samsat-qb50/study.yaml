@@ -5,6 +5,7 @@ name: trajectory-samsat-qb50
 kind: trajectory
 description: |
   SamSat-QB50, 330 km, alpha0 = 15 deg, 1-sigma deployer tip-off, two orbits (10800 s).
+confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
   size_m: [0.3, 0.1, 0.1]
