@@ -13,6 +13,7 @@ import json
 import numpy as np
 import pytest
 import yaml
+from tiny_studies import TINY_BDOT
 
 from aerostab import cli
 from aerostab.montecarlo import CheckpointMismatchError
@@ -26,15 +27,7 @@ from aerostab.study.kinds.magnetic import run_detumbling_cases
 #: directions and the default magnetometer noise, so both random streams matter.
 STUDY = {
     "name": "test-bdot-checkpoints",
-    "kind": "bdot",
-    "spacecraft": {"preset": "samsat-qb50"},
-    "orbit": {"altitude_km": 400, "inclination_deg": 51.6},
-    "environment": {"magnetic_field": "dipole", "torques": ["aerodynamic", "gravity_gradient"]},
-    "initial": {"rates": {"law": "tumbling", "frame": "inertial", "magnitude_deg_s": 20.0, "direction": "random"}},
-    "control": {"bdot": {"dt_measure_s": 0.2, "dt_compute_s": 0.05, "dt_control_s": 0.25, "dt_delay_s": 0.25}},
-    "magnetometer": {"sample_interval_s": 0.05},
-    "simulation": {"horizon_s": 4.0, "output_step_s": 1.0, "max_step_s": 0.1},
-    "montecarlo": {"realisations": 3, "seed": 11, "chunk_size": 2},
+    **TINY_BDOT,
     "cases": [
         {"label": "a"},
         {"label": "b", "initial.rates.magnitude_deg_s": 40.0},

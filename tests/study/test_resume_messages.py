@@ -11,6 +11,7 @@ import json
 import numpy as np
 import pytest
 import yaml
+from tiny_studies import TINY_BDOT
 
 import aerostab as A
 from aerostab import cli
@@ -313,18 +314,7 @@ def test_cli_checks_every_case_before_any_runs(tmp_path, monkeypatch, capsys):
     assert calls == [] and loaded == []
 
 
-BDOT_STUDY = {
-    "name": "test-resume-bdot",
-    "kind": "bdot",
-    "spacecraft": {"preset": "samsat-qb50"},
-    "orbit": {"altitude_km": 400, "inclination_deg": 51.6},
-    "environment": {"magnetic_field": "dipole", "torques": ["aerodynamic", "gravity_gradient"]},
-    "initial": {"rates": {"law": "tumbling", "frame": "inertial", "magnitude_deg_s": 20.0, "direction": "random"}},
-    "control": {"bdot": {"dt_measure_s": 0.2, "dt_compute_s": 0.05, "dt_control_s": 0.25, "dt_delay_s": 0.25}},
-    "magnetometer": {"sample_interval_s": 0.05},
-    "simulation": {"horizon_s": 4.0, "output_step_s": 1.0, "max_step_s": 0.1},
-    "montecarlo": {"realisations": 3, "seed": 11, "chunk_size": 2},
-}
+BDOT_STUDY = {"name": "test-resume-bdot", **TINY_BDOT}
 
 
 def _interrupt_magnetic(monkeypatch, after=1):
