@@ -93,6 +93,9 @@ class SimulationResult(eqx.Module):
         final_state: state vector at the horizon (9,).
         final_time_s: time reached (equals the horizon unless something failed).
         alpha_max_rad: maximum spatial angle of attack over the motion.
+        min_cos_alpha: cos α_max, the Hermite minimum of ``cos α = ê_x`` itself: smooth in the
+            model's parameters where ``arccos`` is not (its derivative is infinite at α_max = π),
+            so design gradients are taken of it (:mod:`aerostab.design`).
         alpha_max_time_s: time of that maximum.
         crossings: number of steps shortened to land on a face crossing.
         unlocated_crossings: predicted crossings the step budget could not honour.
@@ -103,6 +106,7 @@ class SimulationResult(eqx.Module):
     final_state: jnp.ndarray
     final_time_s: jnp.ndarray
     alpha_max_rad: jnp.ndarray
+    min_cos_alpha: jnp.ndarray
     alpha_max_time_s: jnp.ndarray
     crossings: jnp.ndarray
     unlocated_crossings: jnp.ndarray
@@ -406,6 +410,7 @@ def simulate(
         final_state=y,
         final_time_s=t,
         alpha_max_rad=jnp.where(failed, jnp.nan, safe_arccos(best[0])),
+        min_cos_alpha=jnp.where(failed, jnp.nan, best[0]),
         alpha_max_time_s=jnp.where(failed, jnp.nan, best[1]),
         crossings=counts[0],
         unlocated_crossings=counts[1],

@@ -219,6 +219,7 @@ def nested_sections(model: type[BaseModel], prefix: str):
     """(title, model, key prefix) of the mappings inside a section that its table cannot flatten.
 
     A list of mappings (``decay.satellites``) gets a table of its items, keyed ``path[].key``;
+    a mapping of mappings (``design.variables``) a table of its entries, keyed ``path.<key>.key``;
     a choice of mappings by ``law`` (``design.rates``) gets one table per law.
     """
     for name, field in model.model_fields.items():
@@ -231,8 +232,16 @@ def nested_sections(model: type[BaseModel], prefix: str):
                 yield f"`{key}[]`: each item", item, f"{key}[]."
                 yield from nested_sections(item, f"{key}[].")
             continue
+        if typing.get_origin(annotation) is dict:
+            _, item = typing.get_args(annotation)
+            item, _ = unwrap_annotation(item)
+            if isinstance(item, type) and issubclass(item, BaseModel):
+                yield f"`{key}.<key>`: each entry", item, f"{key}.<key>."
+            continue
         members = [unwrap_annotation(member)[0] for member in typing.get_args(annotation)]
-        laws = [(member, _law_of(member)) for member in members if isinstance(member, type)]
+        laws = [
+            (member, _law_of(member)) for member in members if isinstance(member, type) and issubclass(member, BaseModel)
+        ]
         if len(laws) > 1 and all(law is not None for _, law in laws):
             for member, law in laws:
                 yield f"`{key}` with `law: {law}`", member, f"{key}."

@@ -116,6 +116,9 @@ def run_study(
         for file_name, arrays in outputs.npz.items():
             np.savez(folder.path / file_name, **arrays)
         write_yaml(folder.path / "study.yaml", study.resolved_mapping(), header=STUDY_YAML_HEADER)
+        # the summary is there for the figures too (written again below with the whole wall time)
+        summary = {"name": study.name, "kind": study.kind.name, "wall_time_s": time.perf_counter() - start}
+        write_json(folder.path / "summary.json", {**summary, **outputs.summary})
         study.kind.plot(folder.path)
         wall_time_s = time.perf_counter() - start
         summary = {"name": study.name, "kind": study.kind.name, "wall_time_s": wall_time_s, **outputs.summary}

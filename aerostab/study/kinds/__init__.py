@@ -9,6 +9,7 @@ from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.kinds.bdot import BdotKind
 from aerostab.study.kinds.critical_rates import CriticalRatesKind
 from aerostab.study.kinds.design_bound import DesignBoundKind
+from aerostab.study.kinds.design_optimisation import DesignOptimisationKind
 from aerostab.study.kinds.hysteresis import HysteresisKind
 from aerostab.study.kinds.moment_characteristic import MomentCharacteristicKind
 from aerostab.study.kinds.orbit_decay import OrbitDecayKind
@@ -32,6 +33,7 @@ register_kind(AlphaMaxCdfKind())
 register_kind(MomentCharacteristicKind())
 register_kind(TorqueRatioKind())
 register_kind(DesignBoundKind())
+register_kind(DesignOptimisationKind())
 register_kind(CriticalRatesKind())
 register_kind(OrbitDecayKind())
 register_kind(BdotKind())
@@ -43,6 +45,7 @@ __all__ = [
     "BdotKind",
     "CriticalRatesKind",
     "DesignBoundKind",
+    "DesignOptimisationKind",
     "HysteresisKind",
     "KindOutputs",
     "MomentCharacteristicKind",
