@@ -2,7 +2,8 @@
 
 Synthetic ensemble with the scaling of the planar law: a realisation's swing is
 ``α_i(Δx, J) = r_i sqrt(J/(κ Δx))`` [deg] (energy ½α̇0² = W, W ∝ Δx/J·α² for small α), with
-``r_i`` Rayleigh(1) (a swing beyond 180° is a turn-over: α_max = 180°). Then ``P(α_max < α*) = 1 − exp(−α*² κ Δx/(2J))`` in closed form, so
+``r_i`` Rayleigh(1) (a swing beyond 180° is a turn-over: α_max = 180°). Then
+``P(α_max < α*) = 1 − exp(−α*² κ Δx/(2J))`` in closed form, so
 
 - at fixed J the requirement P ≥ p holds from ``Δx*(J) = −2J ln(1 − p)/(κ α*²)``;
 - P grows as J falls, so minimising Δx drives J to its lower bound: the optimum is
@@ -93,8 +94,9 @@ def test_smoothed_gradient_matches_central_differences_of_the_smoothed_probabili
 def test_minimising_the_margin_finds_the_corner_of_the_closed_form():
     keys = ("spacecraft.cp_offset_m", "spacecraft.transverse_inertia_kg_m2")
     settings = OptimiserSettings(safety_sigmas=0.0, temperature_final_deg=0.2)
-    result = optimise(_evaluator(keys), keys, [0.005, 0.008], [0.3, 0.03], [0.05, 0.012], [1.0, 0.0],
-                      ALPHA_STAR, P_STAR, N, settings)
+    result = optimise(
+        _evaluator(keys), keys, [0.005, 0.008], [0.3, 0.03], [0.05, 0.012], [1.0, 0.0], ALPHA_STAR, P_STAR, N, settings
+    )
     assert result.status == "converged", result.message
     assert result.held == {"spacecraft.transverse_inertia_kg_m2": "lower"}
     assert result.values[1] == pytest.approx(0.008)

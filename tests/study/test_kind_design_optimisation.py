@@ -1,0 +1,194 @@
+"""Kind design_optimisation: bad requests are refused naming the key; infeasible, inverse and
+sensitivity studies run through ``run_study`` and say what they found.
+
+The optimum itself is tested against closed forms in ``tests/design`` (the planar limit, a
+synthetic ensemble); here the studies are small (2048 realisations over 1200 s).
+"""
+
+import copy
+import math
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+import aerostab
+from aerostab.analytic.design import allowed_sigma_rayleigh
+from aerostab.study import StudyError, load_study
+from aerostab.study.build import circular_flow
+
+BASE = {
+    "name": "design-small",
+    "kind": "design_optimisation",
+    "spacecraft": {"preset": "samsat-qb50"},
+    "orbit": {"altitude_km": 380, "inclination_deg": 51.6},
+    "environment": {"atmosphere": "gost4401-81", "corotation": False, "torques": ["aerodynamic"]},
+    "initial": {"alpha0_deg": 0.0, "rates": {"law": "normal", "three_sigma_deg_s": {"x": 0, "y": 0, "z": 0.15}}},
+    "simulation": {"step_s": 10.0},
+    "design": {
+        "variables": {"spacecraft.cp_offset_m": {"min": 0.005, "max": 0.14}},
+        "requirement": {"alpha_star_deg": 20.0, "p_star": 0.9, "horizon_s": 1200.0},
+        "objective": {"minimise": "spacecraft.cp_offset_m"},
+        "optimiser": {"realisations": 2048, "seed": 1},
+        "verification": {"realisations": 2048, "seed": 2},
+    },
+}
+
+
+def _study(**design_changes):
+    study = copy.deepcopy(BASE)
+    for dotted, value in design_changes.items():
+        node = study
+        *parents, last = dotted.split("/")
+        for part in parents:
+            node = node.setdefault(part, {})
+        if value is None:
+            del node[last]
+        else:
+            node[last] = value
+    return study
+
+
+def _issues(study):
+    with pytest.raises(StudyError) as error:
+        load_study(study)
+    return error.value.issues
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        (
+            {"design/variables/spacecraft.cp_offset_m": {"min": 0.1, "max": 0.01}},
+            "design.variables.spacecraft.cp_offset_m.min: must be less than max = 0.01, got 0.1",
+        ),
+        ({"design/requirement/p_star": 1.2}, "design.requirement.p_star: must be greater than 0 and less than 1"),
+        ({"design/requirement/p_star": 0}, "design.requirement.p_star: must be greater than 0 and less than 1"),
+        (
+            {"design/variables/spacecraft.wing_span_m": {"min": 0.1, "max": 1}},
+            "design.variables.spacecraft.wing_span_m: is not a design variable of the model; allowed: ",
+        ),
+        (
+            {"design/objective/minimise": "spacecraft.transverse_inertia_kg_m2"},
+            "design.objective.minimise: names 'spacecraft.transverse_inertia_kg_m2', which is not in design.variables",
+        ),
+        ({"design/objective/maximise": "spacecraft.cp_offset_m"}, "design.objective: give exactly one of"),
+        ({"design/verification": {"seed": 1}}, "design.verification.seed: must differ from design.optimiser.seed = 1"),
+        (
+            {"simulation/horizon_s": 600},
+            "simulation.horizon_s: the design_optimisation kind takes the horizon from design.requirement.horizon_s",
+        ),
+        (
+            {"design/variables/initial.rates.sigma_deg_s": {"min": 0.01, "max": 1}},
+            "design.variables.initial.rates.sigma_deg_s: needs initial.rates.law rayleigh, got normal",
+        ),
+        (
+            {"design/variables/spacecraft.cp_offset_m": {"min": 0.005, "max": 0.2}},
+            "design.variables.spacecraft.cp_offset_m: the bounds reach a spacecraft with cp_offset_m: must be between",
+        ),
+        (
+            {"design/variables/spacecraft.inertia_x_kg_m2": {"min": 0.001, "max": 0.03}},
+            "design.variables.spacecraft.inertia_x_kg_m2: the bounds reach a spacecraft with inertia_kg_m2: violates "
+            "the triangle inequality",
+        ),
+        (
+            {
+                "design/variables/spacecraft.inertia_y_kg_m2": {"min": 0.01, "max": 0.02},
+                "design/variables/spacecraft.transverse_inertia_kg_m2": {"min": 0.01, "max": 0.02},
+            },
+            "design.variables.spacecraft.transverse_inertia_kg_m2: sets J_y, which spacecraft.inertia_y_kg_m2 sets too",
+        ),
+        ({"design/boundary_map": {"points": 5}}, "design.boundary_map.points: needs exactly 2 variables, got 1"),
+        (
+            {"design/variables/orbit.altitude_km": {"min": 300, "max": 2000}},
+            "design.variables.orbit.altitude_km",
+        ),
+        (
+            {"design/variables/spacecraft.cp_offset_m": {"min": 0.005, "max": 0.14, "start": 0.3}},
+            "design.variables.spacecraft.cp_offset_m.start: must lie between min and max, got 0.3",
+        ),
+    ],
+)
+def test_bad_requests_name_the_key(change, expected):
+    issues = _issues(_study(**change))
+    assert any(issue.startswith(expected) for issue in issues), issues
+
+
+def test_the_cli_refuses_a_bad_request_with_exit_2(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(_study(**{"design/requirement/p_star": 1.5})), encoding="utf-8")
+    result = subprocess.run(
+        [sys.executable, "-m", "aerostab.cli", "run", str(path), "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 2
+    assert "design.requirement.p_star" in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_infeasible_bounds_are_reported_not_returned(tmp_path):
+    study = _study(**{"design/variables/spacecraft.cp_offset_m": {"min": 0.002, "max": 0.01}})
+    run = aerostab.run_study(study, out=tmp_path / "out")
+    case = run.summary["cases"][0]
+    assert case["status"] == "infeasible"
+    assert case["message"].startswith("infeasible: best P = ")
+    assert "cp_offset_m = 0.01 (upper bound)" in case["message"]
+    assert case["optimum"] is None
+    assert case["best"] == {"spacecraft.cp_offset_m": 0.01}
+    assert not case["verification"]["meets_requirement"]
+    assert case["verification"]["probability"] < 0.9
+    assert (tmp_path / "out" / "design_optimisation.png").is_file()
+
+
+def test_inverse_problem_reports_the_largest_sigma_beside_bound_22(tmp_path):
+    study = _study(
+        **{
+            "initial/rates": {"law": "rayleigh", "sigma_deg_s": 0.05},
+            "design/variables": {"initial.rates.sigma_deg_s": {"min": 0.005, "max": 0.5}},
+            "design/objective": {"maximise": "initial.rates.sigma_deg_s"},
+        }
+    )
+    run = aerostab.run_study(study, out=tmp_path / "out")
+    case = run.summary["cases"][0]
+    assert case["status"] == "converged", case["message"]
+    sigma = case["optimum"]["initial.rates.sigma_deg_s"]
+    assert 0.005 < sigma < 0.5
+    # the planar-law value beside it is (22) inverted for the spacecraft's own d
+    q = float(circular_flow("gost4401-81", [380.0])["dynamic_pressure_Pa"][0])
+    d = 0.055 * 0.3 * 0.1 / 0.012
+    expected = math.degrees(float(allowed_sigma_rayleigh(d, 0.9, math.radians(20.0), 0.0, 2.2, q)))
+    analytic = case["analytic_design"]
+    assert analytic["bound"] == "(22)"
+    assert analytic["values"]["initial.rates.sigma_deg_s"] == pytest.approx(expected, rel=1e-10)
+    assert "verification" in analytic
+    # 5 % more tip-off than the optimum fails (the cheaper side of a maximisation is the larger σ)
+    assert case["tightness"]["values"]["initial.rates.sigma_deg_s"] == pytest.approx(1.05 * sigma)
+
+
+def test_sensitivities_mode_checks_its_gradient_by_central_differences(tmp_path):
+    study = _study(
+        **{
+            "design/mode": "sensitivities",
+            "design/objective": None,
+            "design/variables": {
+                "spacecraft.cp_offset_m": {"min": 0.01, "max": 0.1},
+                "spacecraft.transverse_inertia_kg_m2": {"min": 0.008, "max": 0.03},
+                "orbit.altitude_km": {"min": 330, "max": 450},
+            },
+            "orbit/altitude_km": 380.5,  # between two nodes of the 1 km density table
+        }
+    )
+    run = aerostab.run_study(study, out=tmp_path / "out")
+    case = run.summary["cases"][0]
+    assert case["status"] == "sensitivities"
+    assert case["iterations"] == 0
+    variables = case["sensitivities"]["variables"]
+    assert variables["spacecraft.cp_offset_m"]["dP_per_unit"] > 0  # more margin, more probability
+    assert variables["spacecraft.transverse_inertia_kg_m2"]["dP_per_unit"] < 0
+    assert variables["orbit.altitude_km"]["dP_per_unit"] < 0  # thinner air, less restoring torque
+    for key, entry in variables.items():
+        assert entry["dP_per_unit"] == pytest.approx(entry["fd_dP_per_unit"], rel=1e-3), key
+        assert entry["elasticity"] == pytest.approx(entry["value"] * entry["dP_per_unit"])
