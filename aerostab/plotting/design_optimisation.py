@@ -8,8 +8,8 @@ Panels, from the saved files only (``summary.json`` and the CSV tables):
   the planar-law value beside it;
 - **certificate**: the verified probabilities (optimum, 5 % cheaper, planar-law design) with their
   Clopper–Pearson 95 % intervals against p*;
-- **sensitivities** (mode sensitivities): the elasticities θ ∂P/∂θ, the gradient beside its
-  central difference.
+- **sensitivities** (mode sensitivities): the change of P for 10 % more of each variable (10 km
+  more altitude), from the gradient beside its central difference.
 """
 
 import json
@@ -26,7 +26,7 @@ _DESIGN_NAMES = {
     "optimum": "optimum",
     "best": "best (infeasible)",
     "given": "given design",
-    "tightness": "{fraction:.0%} cheaper",
+    "tightness": "{fraction:.0%} {direction}",
     "analytic": "planar law {bound}",
 }
 
@@ -74,34 +74,52 @@ def _path_panel(axis, summary, history, boundary):
         axis.set_xlabel(_label(keys[0]))
         axis.set_ylabel(_label(keys[1]))
         axis.set_title("Design plane: the boundary and the optimiser's path")
-    elif len(cases) > 1 and len({c["requirement"]["alpha_star_deg"] for c in cases}) == 1 and keys:
-        key = next(iter(cases[0]["objective"]), keys[0])
-        altitudes = [case["sensitivities"]["variables"].get("orbit.altitude_km", {}).get("value") for case in cases]
-        x_values = [case["label"] for case in cases]
-        x = np.arange(len(cases))
-        mc = [(case["optimum"] or case["best"])[key] for case in cases]
-        analytic = [(case.get("analytic_design") or {}).get("values", {}).get(key, np.nan) for case in cases]
-        axis.plot(x, mc, "o-", label="spatial Monte Carlo (this engine)")
-        axis.plot(x, analytic, "s--", label="planar law (22)/(23)")
-        axis.set_xticks(x, x_values, rotation=20, ha="right")
+    elif len(cases) > 1 and len({case["altitude_km"] for case in cases}) == len(cases) and len(keys) == 1:
+        key = keys[0]
+        altitude = np.array([case["altitude_km"] for case in cases])
+        mc = np.array([(case["optimum"] or case["best"])[key] for case in cases])
+        analytic = np.array([(case.get("analytic_design") or {}).get("values", {}).get(key, np.nan) for case in cases])
+        bound = (cases[0].get("analytic_design") or {}).get("bound", "")
+        axis.plot(altitude, mc, "o-", label="spatial Monte Carlo optimum (verified)")
+        axis.plot(altitude, analytic, "s--", label=f"planar law {bound}")
+        axis.set_xlabel("altitude H [km]")
         axis.set_ylabel(_label(key))
-        axis.set_xlabel("case" if None in altitudes else "case (altitude)")
-        axis.set_title("Optimum of each case against the planar law")
+        axis.set_title("Largest tolerated tip-off against altitude" if "rates" in key else "Optimum against altitude")
     else:
         for index, case in enumerate(cases):
             rows = history["label"] == case["label"]
+            analytic = case.get("analytic_design")
             for key in keys:
+                values = history[key][rows]
+                name = VARIABLES[key].symbol if key in VARIABLES else key
+                if key == "spacecraft.cp_offset_m" and len(keys) == 1:  # d = Δx l b/J_n, J_n fixed
+                    design = (case["optimum"] or case["best"])[key]
+                    values = values * case["d_m_per_kg"] / design
+                    name = "d"
+                    if analytic:
+                        axis.axhline(
+                            analytic["d_m_per_kg"],
+                            color=f"C{index}",
+                            ls="--",
+                            label=f"{case['label']}: planar law {analytic['bound']}, "
+                            f"d = {analytic['d_m_per_kg']:.3f} m/kg",
+                        )
                 axis.plot(
                     history["iteration"][rows],
-                    history[key][rows],
+                    values,
                     "o-",
                     ms=3,
                     color=f"C{index}",
-                    label=f"{case['label']}: {VARIABLES[key].symbol}" if key in VARIABLES else key,
+                    label=f"{case['label']}: {name} of the iterates"
+                    + (f", optimum d = {case['d_m_per_kg']:.3f} m/kg" if name == "d" else ""),
                 )
         axis.set_xlabel("iteration")
-        axis.set_ylabel(", ".join(_label(key) for key in keys))
-        axis.set_title("The optimiser's iterates")
+        if keys == ["spacecraft.cp_offset_m"]:
+            axis.set_ylabel("design parameter d = Δx·l·b/J_n [m/kg]")
+            axis.set_title("The optimiser's iterates against the planar law")
+        else:
+            axis.set_ylabel(", ".join(_label(key) for key in keys))
+            axis.set_title("The optimiser's iterates")
     axis.legend(fontsize=8, loc="best")
 
 
@@ -113,8 +131,10 @@ def _certificate_panel(axis, summary, verification):
         rows = np.flatnonzero(verification["label"] == case["label"])
         for row in rows:
             design = str(verification["design"][row])
+            maximising = any(weight < 0 for weight in case["objective"].values())
             name = _DESIGN_NAMES.get(design, design).format(
                 fraction=(case.get("tightness") or {}).get("fraction", 0.05),
+                direction="more tip-off" if maximising else "cheaper",
                 bound=(case.get("analytic_design") or {}).get("bound", ""),
             )
             names.append(f"{case['label']}: {name}" if len(cases) > 1 else name)
@@ -126,6 +146,16 @@ def _certificate_panel(axis, summary, verification):
     centres, lows, highs = map(np.asarray, (centres, lows, highs))
     axis.errorbar(centres, y, xerr=[centres - lows, highs - centres], fmt="none", ecolor="black", capsize=3)
     axis.scatter(centres, y, c=colours, zorder=3)
+    for row, (centre, low, high) in enumerate(zip(centres, lows, highs, strict=True)):
+        axis.annotate(
+            f"{centre:.4f} ({low:.4f}–{high:.4f})",
+            (high, row),
+            xytext=(6, 0),
+            textcoords="offset points",
+            va="center",
+            fontsize=7,
+        )
+    axis.set_xlim(min(lows.min(), p_star) - 0.02, max(highs.max(), p_star) + 0.06)
     axis.axvline(p_star, color="C3", ls="--", label=f"p* = {p_star:g}")
     axis.set_yticks(y, names, fontsize=8)
     axis.invert_yaxis()
@@ -134,23 +164,49 @@ def _certificate_panel(axis, summary, verification):
     axis.set_title(
         f"Certificate: α* = {requirement['alpha_star_deg']:g}°, horizon {requirement['horizon_orbits']:.2f} orbits"
     )
-    axis.legend(fontsize=8, loc="lower left")
+    axis.legend(fontsize=8, loc="best")
+
+
+#: The change of each variable the sensitivity panel shows P's response to: 10 % of the value, or 10 km of H.
+_ALTITUDE_STEP_KM = 10.0
+_RELATIVE_STEP = 0.1
 
 
 def _sensitivity_panel(axis, summary, sensitivities):
     label = summary["cases"][0]["label"]
     rows = sensitivities["label"] == label
     variables = [str(v) for v in sensitivities["variable"][rows]]
-    elasticity = sensitivities["elasticity"][rows]
-    fd = sensitivities["fd_dP_per_unit"][rows] * sensitivities["value"][rows]
+    value = sensitivities["value"][rows]
+    steps = np.array(
+        [
+            _ALTITUDE_STEP_KM if v == "orbit.altitude_km" else _RELATIVE_STEP * x
+            for v, x in zip(variables, value, strict=True)
+        ]
+    )
+    gradient = sensitivities["dP_per_unit"][rows] * steps
+    fd = sensitivities["fd_dP_per_unit"][rows] * steps
     y = np.arange(len(variables))
-    axis.barh(y - 0.2, elasticity, height=0.4, label="forward-mode gradient")
+    axis.barh(y - 0.2, gradient, height=0.4, label="forward-mode gradient")
     axis.barh(y + 0.2, fd, height=0.4, label="central difference (same realisations)")
-    axis.set_yticks(y, [_label(v) for v in variables], fontsize=8)
+    names = [
+        f"{_label(v)}\n+{'10 km' if v == 'orbit.altitude_km' else '10 %'} from {x:.4g}"
+        for v, x in zip(variables, value, strict=True)
+    ]
+    axis.set_yticks(y, names, fontsize=8)
+    for row, change in enumerate(gradient):
+        axis.annotate(
+            f"{change:+.3f}",
+            (change, row - 0.2),
+            xytext=(4 if change >= 0 else -4, 0),
+            textcoords="offset points",
+            ha="left" if change >= 0 else "right",
+            va="center",
+            fontsize=7,
+        )
     axis.axvline(0.0, color="black", lw=0.8)
-    axis.set_xlabel("elasticity θ·∂P/∂θ (change of P per 100 % change of θ)")
+    axis.set_xlabel("change of P(α_max < α*) (linear, from ∂P/∂θ)")
     axis.set_title("Which parameter buys the most margin")
-    axis.legend(fontsize=8)
+    axis.legend(fontsize=8, loc="best")
 
 
 def plot_design_optimisation(results_dir, file_name: str = "design_optimisation.png") -> Path:

@@ -239,9 +239,8 @@ def nested_sections(model: type[BaseModel], prefix: str):
                 yield f"`{key}.<key>`: each entry", item, f"{key}.<key>."
             continue
         members = [unwrap_annotation(member)[0] for member in typing.get_args(annotation)]
-        laws = [
-            (member, _law_of(member)) for member in members if isinstance(member, type) and issubclass(member, BaseModel)
-        ]
+        models = [member for member in members if isinstance(member, type) and issubclass(member, BaseModel)]
+        laws = [(member, _law_of(member)) for member in models]
         if len(laws) > 1 and all(law is not None for _, law in laws):
             for member, law in laws:
                 yield f"`{key}` with `law: {law}`", member, f"{key}."

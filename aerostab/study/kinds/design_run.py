@@ -12,7 +12,7 @@ import numpy as np
 from tqdm import tqdm
 
 from aerostab.study.kinds.base import KindOutputs
-from aerostab.study.kinds.design_optimisation import _study_value, analytic_design, design_parameter
+from aerostab.study.kinds.design_optimisation import _study_value, _value, analytic_design, design_parameter
 from aerostab.study.kinds.design_sections import CERTIFICATE_REALISATIONS, objective_weights
 
 #: Relative step of the central-difference check of the sensitivities (of the value, or of the bounds' span).
@@ -266,6 +266,7 @@ def _case_summary(run) -> dict:
         best=values if status in ("infeasible", "iterations_exhausted") else None,
         held=run["held"],
         d_m_per_kg=design_parameter(study, keys, run["design"]),
+        altitude_km=_value(study, keys, run["design"], "orbit.altitude_km"),
         verification=_verification_entry(main),
         tightness=None,
         analytic_design=None,
@@ -293,7 +294,7 @@ def _case_summary(run) -> dict:
         entry["analytic_design"] = {k: v for k, v in analytic.items() if k != "verification"}
         if "verification" in analytic:
             entry["analytic_design"]["verification"] = _verification_entry(analytic["verification"])
-        if "spacecraft.cp_offset_m" in keys:
+        if "spacecraft.cp_offset_m" in keys and status == "converged":
             entry["analytic_design"]["d_ratio_mc_to_bound"] = entry["d_m_per_kg"] / analytic["d_m_per_kg"]
     return entry
 
