@@ -11,11 +11,16 @@ tip-off scale σ (inside the draw: common random numbers).
    discretisation error, so the test asks for agreement in 95 % of them and bounds the rest).
 2. The gradient of the smoothed requirement P_τ against central differences of P_τ itself on the
    same realisations (P_τ is smooth in θ: every α_i is).
+3. The study kind in mode sensitivities (the same model and realisations, so the same compiled
+   program): its reported ∂P/∂θ against its own central-difference column, and their signs.
 """
+
+import copy
 
 import numpy as np
 import pytest
 
+import aerostab
 from aerostab.design.problem import DesignProblem
 from aerostab.design.requirement import smoothed_probability
 from aerostab.study.build import build_integrator, build_model, build_tip_off
@@ -89,3 +94,21 @@ def test_smoothed_requirement_gradient_matches_central_differences(problem, at_v
         p_up = smoothed_probability(up.cos_alpha_max, None, *args)[0]
         p_down = smoothed_probability(down.cos_alpha_max, None, *args)[0]
         assert gradient[j] == pytest.approx((p_up - p_down) / (2 * h), rel=2e-3, abs=1e-6 / VALUES[j]), KEYS[j]
+
+
+def test_sensitivities_mode_reports_gradients_with_their_central_differences(tmp_path):
+    study = copy.deepcopy(STUDY)
+    study["design"]["optimiser"] = {"realisations": 256, "seed": 7}
+    study["design"]["verification"] = {"realisations": 256, "seed": 8}
+    run = aerostab.run_study(study, out=tmp_path / "out")
+    case = run.summary["cases"][0]
+    assert case["status"] == "sensitivities"
+    assert case["iterations"] == 0
+    variables = case["sensitivities"]["variables"]
+    assert variables["spacecraft.cp_offset_m"]["dP_per_unit"] > 0  # more margin, more probability
+    assert variables["spacecraft.transverse_inertia_kg_m2"]["dP_per_unit"] < 0
+    assert variables["orbit.altitude_km"]["dP_per_unit"] < 0  # thinner air, less restoring torque
+    assert variables["initial.rates.sigma_deg_s"]["dP_per_unit"] < 0
+    for key, entry in variables.items():
+        assert entry["dP_per_unit"] == pytest.approx(entry["fd_dP_per_unit"], rel=1e-3, abs=1e-6 / entry["value"]), key
+        assert entry["elasticity"] == pytest.approx(entry["value"] * entry["dP_per_unit"])

@@ -166,29 +166,3 @@ def test_inverse_problem_reports_the_largest_sigma_beside_bound_22(tmp_path):
     assert "verification" in analytic
     # 5 % more tip-off than the optimum fails (the cheaper side of a maximisation is the larger σ)
     assert case["tightness"]["values"]["initial.rates.sigma_deg_s"] == pytest.approx(1.05 * sigma)
-
-
-def test_sensitivities_mode_checks_its_gradient_by_central_differences(tmp_path):
-    study = _study(
-        **{
-            "design/mode": "sensitivities",
-            "design/objective": None,
-            "design/variables": {
-                "spacecraft.cp_offset_m": {"min": 0.01, "max": 0.1},
-                "spacecraft.transverse_inertia_kg_m2": {"min": 0.008, "max": 0.03},
-                "orbit.altitude_km": {"min": 330, "max": 450},
-            },
-            "orbit/altitude_km": 380.5,  # between two nodes of the 1 km density table
-        }
-    )
-    run = aerostab.run_study(study, out=tmp_path / "out")
-    case = run.summary["cases"][0]
-    assert case["status"] == "sensitivities"
-    assert case["iterations"] == 0
-    variables = case["sensitivities"]["variables"]
-    assert variables["spacecraft.cp_offset_m"]["dP_per_unit"] > 0  # more margin, more probability
-    assert variables["spacecraft.transverse_inertia_kg_m2"]["dP_per_unit"] < 0
-    assert variables["orbit.altitude_km"]["dP_per_unit"] < 0  # thinner air, less restoring torque
-    for key, entry in variables.items():
-        assert entry["dP_per_unit"] == pytest.approx(entry["fd_dP_per_unit"], rel=1e-3), key
-        assert entry["elasticity"] == pytest.approx(entry["value"] * entry["dP_per_unit"])

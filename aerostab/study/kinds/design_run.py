@@ -16,7 +16,7 @@ from aerostab.study.kinds.design_optimisation import _study_value, _value, analy
 from aerostab.study.kinds.design_sections import CERTIFICATE_REALISATIONS, objective_weights
 
 #: Relative step of the central-difference check of the sensitivities (of the value, or of the bounds' span).
-FD_RELATIVE_STEP = 1e-3
+FD_RELATIVE_STEP = 1e-4
 
 
 def _settings(optimiser):
