@@ -4,5 +4,7 @@ Jacobian on common random numbers, the smoothed requirement, the optimiser and i
 Modules, lowest first: :mod:`~aerostab.design.variables` (names and units, no JAX),
 :mod:`~aerostab.design.problem` (α_max and its forward-mode Jacobian over a fixed sample),
 :mod:`~aerostab.design.requirement` (the probability, its smoothed surrogate and their
-gradients), :mod:`~aerostab.design.optimiser` (the constrained search with optax).
+gradients), :mod:`~aerostab.design.optimiser` (the constrained search with optax),
+:mod:`~aerostab.design.verification` (the plain Monte Carlo certificate). The method and its
+measurements: ``docs/design.md``.
 """

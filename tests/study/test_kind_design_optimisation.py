@@ -166,3 +166,38 @@ def test_inverse_problem_reports_the_largest_sigma_beside_bound_22(tmp_path):
     assert "verification" in analytic
     # 5 % more tip-off than the optimum fails (the cheaper side of a maximisation is the larger σ)
     assert case["tightness"]["values"]["initial.rates.sigma_deg_s"] == pytest.approx(1.05 * sigma)
+
+
+def test_an_interrupted_study_resumes_from_its_finished_cases(tmp_path, monkeypatch):
+    from aerostab.study.kinds import design_run
+
+    study = _study(**{"design/variables/spacecraft.cp_offset_m": {"min": 0.002, "max": 0.01}})
+    study["sweep"] = {"design.requirement.alpha_star_deg": [20.0, 25.0]}
+    calls = []
+    original = design_run.run_design_case
+
+    def second_case_fails(case, context):
+        calls.append(case.label)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return original(case, context)
+
+    monkeypatch.setattr(design_run, "run_design_case", second_case_fails)
+    with pytest.raises(KeyboardInterrupt):
+        aerostab.run_study(study, out=tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+    # a changed study is refused, naming the key
+    changed = copy.deepcopy(study)
+    changed["design"]["optimiser"]["seed"] = 5
+    with pytest.raises(StudyError, match="design.optimiser.seed"):
+        aerostab.run_study(changed, out=tmp_path / "out", resume=True)
+    calls.clear()
+
+    def counted(case, context):
+        calls.append(case.label)
+        return original(case, context)
+
+    monkeypatch.setattr(design_run, "run_design_case", counted)
+    resumed = aerostab.run_study(study, out=tmp_path / "out", resume=True)
+    assert calls == ["design.requirement.alpha_star_deg=25"]  # the first case came from its checkpoint
+    assert [case["requirement"]["alpha_star_deg"] for case in resumed.summary["cases"]] == [20.0, 25.0]

@@ -17,6 +17,9 @@ Per case (see docs/design.md for the method and its measurements):
    ``tightness_fraction`` toward the cheaper side, and of the planar-law design of (22)/(23)
    (:mod:`aerostab.analytic.design`) where that bound applies;
 5. with ``boundary_map.points`` (two variables): the exact P on a grid, for the figure.
+
+Each finished case is kept in the run's checkpoint folder, so ``aerostab run --resume`` after an
+interruption loads the finished cases and runs only the others.
 """
 
 import math
@@ -172,10 +175,9 @@ class DesignOptimisationKind(StudyKind):
         return total
 
     def run(self, cases, context: RunContext) -> KindOutputs:
-        from aerostab.study.kinds.design_run import design_outputs, run_design_case
+        from aerostab.study.kinds.design_run import design_outputs, run_cases_with_checkpoints
 
-        per_case = [run_design_case(case, context) for case in cases]
-        return design_outputs(per_case)
+        return design_outputs(run_cases_with_checkpoints(cases, context))
 
     def plot(self, results_dir):
         from aerostab.plotting.design_optimisation import plot_design_optimisation

@@ -4,9 +4,13 @@ The steps are those of :mod:`aerostab.study.kinds.design_optimisation`; this mod
 physics objects, calls the optimiser and the verifications, and turns the results into rows.
 """
 
+import json
 import math
+import os
+import pickle
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
@@ -243,6 +247,25 @@ def _verification_entry(v: dict) -> dict:
     return entry
 
 
+def _difference_note(entry, analytic, p_star) -> str:
+    """Where the planar-law design and the spatial Monte Carlo differ, in one sentence with the reason."""
+    verified = analytic.get("verification")
+    if verified is None:
+        return f"the planar-law design of {analytic['bound']} lies outside the box: not verified"
+    text = (
+        f"the planar-law design of {analytic['bound']} (d = {analytic['d_m_per_kg']:.4g} m/kg) verifies at "
+        f"P = {verified['probability']:.4f} against p* = {p_star:g}"
+    )
+    if entry["status"] == "converged" and verified["probability"] < p_star:
+        text += (
+            f"; the spatial optimum needs d = {entry['d_m_per_kg']:.4g} m/kg. The bound takes the restoring moment "
+            "as (4/π)·m0·k_s·sin α, the side faces' term of (2) fitted over a whole turn; at small α the side "
+            "faces' moment of (1) grows as sin²α, so the bound overstates the restoring energy between α0 and α* "
+            "(docs/design.md)"
+        )
+    return text
+
+
 def _case_summary(run) -> dict:
     study, keys, result = run["study"], run["keys"], run["result"]
     requirement = study.design.requirement
@@ -296,7 +319,50 @@ def _case_summary(run) -> dict:
             entry["analytic_design"]["verification"] = _verification_entry(analytic["verification"])
         if "spacecraft.cp_offset_m" in keys and status == "converged":
             entry["analytic_design"]["d_ratio_mc_to_bound"] = entry["d_m_per_kg"] / analytic["d_m_per_kg"]
+        entry["analytic_design"]["note"] = _difference_note(entry, analytic, requirement.p_star)
     return entry
+
+
+_CASE_FILE = "case.pkl"
+_MANIFEST = "manifest.json"
+
+
+def _case_values(case) -> dict:
+    return case.study.model_dump(mode="json")
+
+
+def run_cases_with_checkpoints(cases, context) -> list[dict]:
+    """:func:`run_design_case` for every case, each finished case kept in ``checkpoint_dir/<index>/``.
+
+    With ``--resume`` every case's checkpoint is checked against the study first (a changed case is
+    refused, naming the keys that differ), then the finished cases are loaded and only the others
+    run. A case is the unit: an interrupted case starts again (its iterations take seconds).
+    """
+    from aerostab.montecarlo.ensemble import check_resumable, dotted_inputs
+
+    folders = [Path(context.checkpoint_dir) / str(index) for index in range(len(cases))]
+    if context.resume:
+        for folder, case in zip(folders, cases, strict=True):
+            check_resumable(folder, _case_values(case))
+    runs = []
+    for folder, case in zip(folders, cases, strict=True):
+        saved = folder / _CASE_FILE
+        if context.resume and saved.is_file():
+            try:
+                runs.append({**pickle.loads(saved.read_bytes()), "study": case.study})
+                continue
+            except (OSError, pickle.UnpicklingError, EOFError, AttributeError) as error:
+                print(f"aerostab: {saved} cannot be read ({error}); the case runs again", file=sys.stderr)
+        run = run_design_case(case, context)
+        folder.mkdir(parents=True, exist_ok=True)
+        manifest = {"format": "aerostab-design-checkpoint/1", "inputs": dotted_inputs(_case_values(case))}
+        (folder / _MANIFEST).write_text(json.dumps(manifest, sort_keys=True), encoding="utf-8")
+        temporary = folder / f".{_CASE_FILE}.tmp-{os.getpid()}"
+        # the study's model class is made at run time (not picklable): the case gives it back on load
+        temporary.write_bytes(pickle.dumps({key: value for key, value in run.items() if key != "study"}))
+        os.replace(temporary, saved)  # a case file that exists is complete
+        runs.append(run)
+    return runs
 
 
 def design_outputs(per_case) -> KindOutputs:
