@@ -16,9 +16,10 @@ time shift contributes nothing to first order), plus the shifts of the face-cros
 Gradients by forward mode. With k ≤ 8 variables, ``jax.jvp`` along each of the k unit tangents
 (``vmap``-ed) runs through the ``while_loop`` of the fast ensemble, needs no history and costs the
 primal once plus k tangents. Reverse mode would need the fixed-length scan and its history,
-``n_steps × 9`` words per lane and tangent-free: measured in ``benchmarks/design.py`` (the
-worked example, 2 variables) forward mode is the faster and its memory does not grow with the
-horizon, so it is what the optimiser uses.
+``n_steps × 9`` words per lane and tangent-free. Measured in ``benchmarks/design.py`` (the worked
+example, 2 variables, a 512-lane chunk over 5400 s, 2-core Xeon): forward 0.09 s per gradient
+and 0.4 MiB of compiled temporaries, reverse 0.57 s and 484 MiB, growing with the horizon (266 MiB
+at 2700 s). Forward mode is what the optimiser uses.
 
 Chunks: the realisations run in :func:`aerostab.montecarlo.ensemble.schedule`'s order (sorted by
 tip-off rate) in chunks of one fixed lane count, sharded over the local devices as the ensemble

@@ -161,9 +161,9 @@ def _certificate_panel(axis, summary, verification):
     axis.invert_yaxis()
     axis.set_xlabel("P(α_max < α*), plain Monte Carlo, 95 % Clopper–Pearson interval")
     requirement = cases[0]["requirement"]
-    axis.set_title(
-        f"Certificate: α* = {requirement['alpha_star_deg']:g}°, horizon {requirement['horizon_orbits']:.2f} orbits"
-    )
+    alpha_stars = {case["requirement"]["alpha_star_deg"] for case in cases}
+    which = f"α* = {requirement['alpha_star_deg']:g}°, " if len(alpha_stars) == 1 else ""
+    axis.set_title(f"Certificate: {which}horizon {requirement['horizon_orbits']:.2f} orbits")
     axis.legend(fontsize=8, loc="best")
 
 

@@ -256,9 +256,17 @@ def _difference_note(entry, analytic, p_star) -> str:
         f"the planar-law design of {analytic['bound']} (d = {analytic['d_m_per_kg']:.4g} m/kg) verifies at "
         f"P = {verified['probability']:.4f} against p* = {p_star:g}"
     )
+    rate_keys = [key for key in analytic["values"] if key.startswith("initial.rates.")]
     if entry["status"] == "converged" and verified["probability"] < p_star:
+        if rate_keys and "spacecraft.cp_offset_m" not in analytic["values"]:
+            key = rate_keys[0]
+            found = (entry["optimum"] or {}).get(key)
+            text += f"; the spatial optimum tolerates {key.rsplit('.', 1)[1]} = {found:.4g}, the bound claims "
+            text += f"{analytic['values'][key]:.4g}"
+        else:
+            text += f"; the spatial optimum needs d = {entry['d_m_per_kg']:.4g} m/kg"
         text += (
-            f"; the spatial optimum needs d = {entry['d_m_per_kg']:.4g} m/kg. The bound takes the restoring moment "
+            ". The bound takes the restoring moment "
             "as (4/π)·m0·k_s·sin α, the side faces' term of (2) fitted over a whole turn; at small α the side "
             "faces' moment of (1) grows as sin²α, so the bound overstates the restoring energy between α0 and α* "
             "(docs/design.md)"
