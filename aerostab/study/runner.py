@@ -21,6 +21,7 @@ from aerostab.out_dir import ResultsFolder, check_out_dir, checkpoint_dir, writt
 from aerostab.results import provenance, write_json, write_table, write_yaml
 from aerostab.study.kinds import RunContext
 from aerostab.study.loader import ResolvedStudy, load_study
+from aerostab.study.paper import differences as paper_differences
 
 STUDY_YAML_HEADER = """\
 The study as it was run: every default filled in, --set overrides applied.
@@ -116,12 +117,15 @@ def run_study(
         for file_name, arrays in outputs.npz.items():
             np.savez(folder.path / file_name, **arrays)
         write_yaml(folder.path / "study.yaml", study.resolved_mapping(), header=STUDY_YAML_HEADER)
+        kind_summary = dict(outputs.summary)
+        if not overrides and (compared := paper_differences(study.name, kind_summary)):
+            kind_summary["differences_from_paper"] = compared  # a gallery study as written: the paper's numbers
         # the summary is there for the figures too (written again below with the whole wall time)
         summary = {"name": study.name, "kind": study.kind.name, "wall_time_s": time.perf_counter() - start}
-        write_json(folder.path / "summary.json", {**summary, **outputs.summary})
+        write_json(folder.path / "summary.json", {**summary, **kind_summary})
         study.kind.plot(folder.path)
         wall_time_s = time.perf_counter() - start
-        summary = {"name": study.name, "kind": study.kind.name, "wall_time_s": wall_time_s, **outputs.summary}
+        summary = {"name": study.name, "kind": study.kind.name, "wall_time_s": wall_time_s, **kind_summary}
         seeds = outputs.seeds or {
             case.label: case.study.montecarlo.seed for case in study.cases if hasattr(case.study, "montecarlo")
         }

@@ -1,0 +1,129 @@
+"""Where the gallery's studies and the paper differ: the paper's number, ours, and the reason (no JAX).
+
+Each gallery study that reproduces a number of Belokonov, Timbai & Nikolaev (2018) lists it here,
+keyed by the study's ``name``. :func:`differences` reads our value from the study's own summary, so
+``summary.json`` always pairs the paper's number with what this run computed; the runner adds the
+list as ``differences_from_paper`` when the study runs as written (no ``--set`` overrides: with
+other inputs the paper's number does not apply). The README's section "Differences from the
+paper" gives the same list.
+"""
+
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+
+class Difference(NamedTuple):
+    """One number of the paper against ours: ``ours(summary)`` reads our value from the summary."""
+
+    quantity: str
+    paper: Any
+    ours: Callable[[dict], Any]
+    reason: str
+
+
+def _case(summary: dict, label: str) -> dict:
+    return next(case for case in summary["cases"] if case["label"] == label)
+
+
+def _satellite(summary: dict, label: str) -> dict:
+    return next(s for s in summary["satellites"] if s["label"] == label)
+
+
+def _altitude_lost_ratio(summary: dict, first: str, second: str) -> float:
+    start = summary["altitude0_km"]
+    lost = [start - _satellite(summary, label)["altitude_after_days"] for label in (first, second)]
+    return lost[0] / lost[1]
+
+
+_DECAY_REASON = (
+    "The ratios follow the ballistic coefficients σ = c0 A/m. The paper gives no areas for Aist-2D and "
+    "Mikhailo Lomonosov; ours are estimates (summary: satellites[].source). The paper's 5.8/2.5 implies "
+    "σ(Aist-2D) ≈ 2.3 σ(Lomonosov) where our mass-scaled estimate gives 1.08: unexplained without the "
+    "paper's areas."
+)
+
+DIFFERENCES: dict[str, list[Difference]] = {
+    "fig1-orbit-decay": [
+        Difference(
+            "altitude lost in 22 months from 486 km, SamSat-218D (stabilised) / Aist-2D",
+            2.5,
+            lambda s: _altitude_lost_ratio(s, "SamSat-218D, stabilised", "Aist-2D"),
+            _DECAY_REASON,
+        ),
+        Difference(
+            "altitude lost in 22 months from 486 km, SamSat-218D (stabilised) / Mikhailo Lomonosov",
+            5.8,
+            lambda s: _altitude_lost_ratio(s, "SamSat-218D, stabilised", "Mikhailo Lomonosov"),
+            _DECAY_REASON,
+        ),
+        Difference(
+            "lifetime of a tumbling SamSat-218D from 486 km [months]",
+            "the 3U decays over the whole 22 months of Fig. 1",
+            lambda s: _satellite(s, "SamSat-218D, tumbling")["lifetime_days"] / 30.44,
+            "Tumbling (A = surface/4 = 0.035 m²) the 3U has 3.5× the ballistic coefficient of the nose-first "
+            "one and re-enters within a year; the paper's curve fits a stabilised 3U. Which attitude the "
+            "paper assumed it does not say: unexplained.",
+        ),
+    ],
+    "fig2-torque-ratio": [
+        Difference(
+            "M_a/M_g of SamSat-QB50 at 405 km",
+            10,
+            lambda s: _case(s, "SamSat-QB50")["ratio_max_aero_to_max_gravity"],
+            "The ratio is linear in Δx. The deployed Δx = 0.055 m gives 23.5; the stowed Δx = 0.02 m gives 8.5 "
+            "(aerostab run studies/fig2_torque_ratio.yaml --set spacecraft.cp_offset_m=0.02), and 10 needs "
+            "Δx ≈ 0.023 m. The paper likely used the stowed configuration (the satellite flies as a 2U until "
+            "it deploys its stabiliser); it states no Δx for this number.",
+        ),
+    ],
+    "fig6-7-design-nomograms": [
+        Difference(
+            "d of bound (22) at 380 km, σ = 0.05 °/s, α* = 20°, p* = 0.95 [m/kg]",
+            0.13,
+            lambda s: next(
+                c["d_required_m_per_kg"]
+                for c in s["cases"]
+                if c["altitude_km"] == 380 and c["sigma_deg_s"] == 0.05 and c["alpha_star_deg"] == 20
+            ),
+            "d ∝ σ²/(c0 q). With c0 = 2 instead of our 2.2 it is 0.126, which rounds to the paper's 0.13; a "
+            "density 12 % below GOST 4401-81's at 380 km would do the same. The paper states neither: likely "
+            "c0 = 2, not confirmed.",
+        ),
+    ],
+    "moment-characteristic": [
+        Difference(
+            "largest error of |sin φ| + |cos φ| ≈ 1 + |sin 2φ|/(1 + √2)",
+            0.015,
+            lambda s: s["approx_max_error"],
+            "Ours is the absolute error (0.0178 at φ = 13.6°). The paper's is the relative one: its largest "
+            "value is 0.0148, at φ = 12.2°, which rounds to 0.015.",
+        ),
+    ],
+    "design-worked-example": [
+        Difference(
+            "d for P(α_max < 20°) ≥ 0.95 at 380 km, σ = 0.05 °/s [m/kg]",
+            "0.13 from (22) (ours of (22): 0.114)",
+            lambda s: _case(s, "α* = 20°")["d_m_per_kg"],
+            "The spatial Monte Carlo optimum, verified by plain Monte Carlo; the design of (22) verifies at "
+            "P ≈ 0.74. (22) takes the restoring moment as (4/π)·m0·k_s·sin α, which at small α overstates the "
+            "restoring energy of moment (1) by 2.1× (α* = 20°); the spatial motion over an orbit adds the "
+            "rest (docs/design.md).",
+        ),
+    ],
+}
+
+
+def differences(study_name: str, summary: dict) -> list[dict]:
+    """The paper's numbers against this run's, for a gallery study (empty for any other name).
+
+    A value that the summary does not hold (e.g. a study edited to other cases) is reported as
+    ``null`` with the reason kept, rather than failing the run.
+    """
+    out = []
+    for item in DIFFERENCES.get(study_name, []):
+        try:
+            ours = item.ours(summary)
+        except (KeyError, StopIteration, TypeError, IndexError):
+            ours = None
+        out.append(dict(quantity=item.quantity, paper=item.paper, ours=ours, reason=item.reason))
+    return out
