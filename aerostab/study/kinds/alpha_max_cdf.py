@@ -51,6 +51,7 @@ from aerostab.montecarlo.statistics import (
 )
 from aerostab.study.errors import format_value
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
+from aerostab.study.kinds.values import finite_or_none, nan_if_none
 from aerostab.study.limits import SizeEstimate, padded
 from aerostab.study.schema import Section, option
 
@@ -341,11 +342,6 @@ def _run_case(index, case, context: RunContext) -> dict:
     )
 
 
-def _finite(value):
-    value = float(value)
-    return value if math.isfinite(value) else None
-
-
 def _case_statistics(label, run, study) -> tuple[dict, dict]:
     """(summary entry, curve columns) of one case."""
     analytic = study.analytic
@@ -364,7 +360,7 @@ def _case_statistics(label, run, study) -> tuple[dict, dict]:
         quantiles = quantiles_with_ci(alpha_deg, probabilities=[float(p) for p in QUANTILES])
         entry["alpha_max_deg_quantiles"] = {p: quantiles[float(p)][0] for p in QUANTILES}
         entry["alpha_max_deg_quantile_ci"] = {
-            p: [_finite(quantiles[float(p)][1]), _finite(quantiles[float(p)][2])] for p in QUANTILES
+            p: [finite_or_none(quantiles[float(p)][1]), finite_or_none(quantiles[float(p)][2])] for p in QUANTILES
         }
         alpha_rad = np.deg2rad(alpha_deg)
         # A spatial turn-over reaches 179.x°, never exactly 180°: with upper = π those realisations
@@ -398,10 +394,6 @@ def _case_statistics(label, run, study) -> tuple[dict, dict]:
     return entry, curves
 
 
-def _nan(value):
-    return np.nan if value is None else value
-
-
 def _outputs(labels, per_case, studies) -> KindOutputs:
     entries, curves = [], []
     for label, run, study in zip(labels, per_case, studies, strict=True):
@@ -414,20 +406,22 @@ def _outputs(labels, per_case, studies) -> KindOutputs:
         realisations=np.array([e["realisations"] for e in entries]),
         failed=np.array([e["failed"] for e in entries]),
         **{
-            f"q{p.split('.')[1].ljust(2, '0')}_deg": np.array([_nan(e["alpha_max_deg_quantiles"][p]) for e in entries])
+            f"q{p.split('.')[1].ljust(2, '0')}_deg": np.array(
+                [nan_if_none(e["alpha_max_deg_quantiles"][p]) for e in entries]
+            )
             for p in QUANTILES
         },
-        ks_distance=np.array([_nan(e["ks_distance"]) for e in entries]),
-        tumbling_fraction=np.array([_nan(e["tumbling_fraction"]) for e in entries]),
-        analytic_tumbling_fraction=np.array([_nan(e["analytic_tumbling_fraction"]) for e in entries]),
+        ks_distance=np.array([nan_if_none(e["ks_distance"]) for e in entries]),
+        tumbling_fraction=np.array([nan_if_none(e["tumbling_fraction"]) for e in entries]),
+        analytic_tumbling_fraction=np.array([nan_if_none(e["analytic_tumbling_fraction"]) for e in entries]),
         alpha_star_deg=np.array([e["p_below"]["alpha_deg"] for e in entries]),
-        p_below=np.array([_nan(e["p_below"]["p"]) for e in entries]),
-        p_below_ci_low=np.array([_nan(e["p_below"]["ci_low"]) for e in entries]),
-        p_below_ci_high=np.array([_nan(e["p_below"]["ci_high"]) for e in entries]),
-        a_per_s2=np.array([_nan(e["analytic"].get("a_per_s2")) for e in entries]),
-        c_per_s2=np.array([_nan(e["analytic"].get("c_per_s2")) for e in entries]),
-        sigma_deg_s=np.array([_nan(e["analytic"].get("sigma_deg_s")) for e in entries]),
-        rate_max_deg_s=np.array([_nan(e["analytic"].get("rate_max_deg_s")) for e in entries]),
+        p_below=np.array([nan_if_none(e["p_below"]["p"]) for e in entries]),
+        p_below_ci_low=np.array([nan_if_none(e["p_below"]["ci_low"]) for e in entries]),
+        p_below_ci_high=np.array([nan_if_none(e["p_below"]["ci_high"]) for e in entries]),
+        a_per_s2=np.array([nan_if_none(e["analytic"].get("a_per_s2")) for e in entries]),
+        c_per_s2=np.array([nan_if_none(e["analytic"].get("c_per_s2")) for e in entries]),
+        sigma_deg_s=np.array([nan_if_none(e["analytic"].get("sigma_deg_s")) for e in entries]),
+        rate_max_deg_s=np.array([nan_if_none(e["analytic"].get("rate_max_deg_s")) for e in entries]),
     )
     longest = max(run["alpha_max_deg"].size for run in per_case)
     alpha = np.full((len(per_case), longest), np.nan)

@@ -29,6 +29,7 @@ from aerostab.study.kinds.magnetic_sections import (
     detumbling_size,
     kind_issues,
 )
+from aerostab.study.kinds.values import nan_if_none
 
 OUTPUTS_DOC = """\
 - `summary.json`: `rate_threshold_deg_s`, `damped_cases` and `spun_up_cases` (counts),
@@ -94,19 +95,15 @@ def recommended_cyclograms(entries: list[dict]) -> list[dict]:
     return result
 
 
-def _nan(value):
-    return np.nan if value is None else value
-
-
 def damping_table(entries: list[dict], recommended: list[dict]) -> dict[str, np.ndarray]:
     """Columns of damping_table.csv (one row per case)."""
     chosen = {r["label"] for r in recommended if r["label"] is not None}
     return dict(
-        omega0_deg_s=np.array([_nan(e["omega0_deg_s"]) for e in entries], dtype=float),
+        omega0_deg_s=np.array([nan_if_none(e["omega0_deg_s"]) for e in entries], dtype=float),
         dt_measure_s=np.array([e["dt_measure_s"] for e in entries], dtype=float),
         dt_control_s=np.array([e["dt_control_s"] for e in entries], dtype=float),
-        damping_time_s=np.array([_nan(e["damping_time_s"]) for e in entries], dtype=float),
-        final_rate_deg_s=np.array([_nan(e["final_rate_deg_s"]) for e in entries], dtype=float),
+        damping_time_s=np.array([nan_if_none(e["damping_time_s"]) for e in entries], dtype=float),
+        final_rate_deg_s=np.array([nan_if_none(e["final_rate_deg_s"]) for e in entries], dtype=float),
         spun_up=np.array([e["spun_up"] for e in entries], dtype=bool),
         recommended=np.array([e["label"] in chosen for e in entries], dtype=bool),
         label=np.array([e["label"] for e in entries], dtype=object),

@@ -26,6 +26,7 @@ from aerostab.study.kinds.magnetic_sections import (
     detumbling_size,
     kind_issues,
 )
+from aerostab.study.kinds.values import finite_or_none, nan_if_none
 
 OUTPUTS_DOC = """\
 - `summary.json`: `rate_threshold_deg_s`, `damped_cases` and `spun_up_cases` (counts),
@@ -53,8 +54,6 @@ def orbital_rate_deg_s(orbit) -> float:
 
 def settling(run, window_s: float) -> dict:
     """Settling angle (max α) and residual rate (mean |ω|) over the last ``window_s`` of the records."""
-    from aerostab.study.kinds.magnetic import finite_or_none
-
     ok = ~run.failed
     if not ok.any():
         return dict(settling_angle_deg=None, residual_rate_deg_s=None, final_alpha_deg=None)
@@ -64,10 +63,6 @@ def settling(run, window_s: float) -> dict:
         residual_rate_deg_s=finite_or_none(np.median(np.mean(run.rate_deg_s[ok][:, window], axis=1))),
         final_alpha_deg=finite_or_none(np.median(run.alpha_deg[ok, -1])),
     )
-
-
-def _nan(value):
-    return np.nan if value is None else value
 
 
 HYSTERESIS_COLUMNS = (
@@ -131,7 +126,7 @@ class HysteresisKind(StudyKind):
         table["control"] = np.array([e["control"] for e in entries], dtype=object)
         table["rods"] = np.array([e["rods"] for e in entries], dtype=bool)
         for name in HYSTERESIS_COLUMNS:
-            table[name] = np.array([_nan(e[name]) for e in entries], dtype=float)
+            table[name] = np.array([nan_if_none(e[name]) for e in entries], dtype=float)
         table["spun_up"] = np.array([e["spun_up"] for e in entries], dtype=bool)
         table["settling_window_s"] = np.array([e["settling_window_s"] for e in entries], dtype=float)
         table["realisations"] = np.array([e["realisations"] for e in entries])

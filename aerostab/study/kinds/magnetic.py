@@ -86,6 +86,7 @@ from aerostab.study.build import (
     build_tip_off,
 )
 from aerostab.study.kinds.magnetic_sections import BYTES_PER_RECORD, CHUNK_MEMORY_BYTES, MAX_CHUNK_LANES, omega0_deg_s
+from aerostab.study.kinds.values import finite_or_none, nan_if_none
 
 #: Quantiles of the damping-time distribution in summary.json.
 DAMPING_QUANTILES = ("0.05", "0.25", "0.5", "0.75", "0.95")
@@ -149,11 +150,6 @@ def detumbling_metrics(
         final_rate_deg_s=np.where(failed, np.nan, rate[:, -1]),
         failed=failed,
     )
-
-
-def finite_or_none(value):
-    value = float(value)
-    return value if math.isfinite(value) else None
 
 
 def damping_distribution(damping_time_s, failed) -> dict:
@@ -607,17 +603,13 @@ def case_entry(run: CaseRun) -> dict:
     )
 
 
-def _nan(value):
-    return np.nan if value is None else value
-
-
 def cases_table(entries: list[dict]) -> dict[str, np.ndarray]:
     """Columns of detumbling_cases.csv: one row per case, ``case_index`` (its index in the study, the key of
     the rows of detumbling.csv), ``label``, the case's parameters and its summary numbers."""
     columns = dict(
         case_index=np.arange(len(entries), dtype=np.int64),
         label=np.array([e["label"] for e in entries], dtype=object),
-        omega0_deg_s=np.array([_nan(e["omega0_deg_s"]) for e in entries], dtype=float),
+        omega0_deg_s=np.array([nan_if_none(e["omega0_deg_s"]) for e in entries], dtype=float),
     )
     for name in ("dt_measure_s", "dt_compute_s", "dt_control_s", "dt_delay_s", "gain"):
         columns[name] = np.array([e[name] for e in entries], dtype=float)
@@ -626,11 +618,11 @@ def cases_table(entries: list[dict]) -> dict[str, np.ndarray]:
     columns["realisations"] = np.array([e["realisations"] for e in entries])
     columns["failed"] = np.array([e["failed"] for e in entries])
     for name in ("damping_time_s", "final_rate_deg_s", "initial_rate_deg_s", "max_rate_deg_s"):
-        columns[name] = np.array([_nan(e[name]) for e in entries], dtype=float)
+        columns[name] = np.array([nan_if_none(e[name]) for e in entries], dtype=float)
     columns["spun_up"] = np.array([e["spun_up"] for e in entries], dtype=bool)
-    columns["spun_up_fraction"] = np.array([_nan(e["spun_up_fraction"]) for e in entries], dtype=float)
-    columns["damped_fraction"] = np.array([_nan(e["damped_fraction"]) for e in entries], dtype=float)
+    columns["spun_up_fraction"] = np.array([nan_if_none(e["spun_up_fraction"]) for e in entries], dtype=float)
+    columns["damped_fraction"] = np.array([nan_if_none(e["damped_fraction"]) for e in entries], dtype=float)
     for p in DAMPING_QUANTILES:
         name = f"damping_q{p.split('.')[1].ljust(2, '0')}_s"
-        columns[name] = np.array([_nan(e["damping_time_s_quantiles"][p]) for e in entries], dtype=float)
+        columns[name] = np.array([nan_if_none(e["damping_time_s_quantiles"][p]) for e in entries], dtype=float)
     return columns

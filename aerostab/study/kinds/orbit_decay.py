@@ -26,6 +26,7 @@ import numpy as np
 
 from aerostab.constants import DEFAULT_DRAG_COEFFICIENT
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
+from aerostab.study.kinds.values import nan_if_none
 from aerostab.study.limits import SizeEstimate
 from aerostab.study.schema import (
     Section,
@@ -294,10 +295,10 @@ class OrbitDecayKind(StudyKind):
         history_table = {key: np.concatenate(parts) for key, parts in history.items()}
         satellites_table = {
             "label": np.asarray([row["label"] for row in rows], dtype=object),
-            **{key: np.asarray([_nan(row[key]) for row in rows], dtype=float) for key in ("mass_kg", "area_m2")},
+            **{key: np.asarray([nan_if_none(row[key]) for row in rows], dtype=float) for key in ("mass_kg", "area_m2")},
             "area_from": np.asarray([row["area_from"] for row in rows], dtype=object),
             **{
-                key: np.asarray([_nan(row[key]) for row in rows], dtype=float)
+                key: np.asarray([nan_if_none(row[key]) for row in rows], dtype=float)
                 for key in (
                     "drag_coefficient",
                     "ballistic_coefficient_m2_kg",
@@ -332,7 +333,3 @@ class OrbitDecayKind(StudyKind):
         from aerostab.plotting.orbit_decay import plot_orbit_decay
 
         return [plot_orbit_decay(results_dir)]
-
-
-def _nan(value):
-    return math.nan if value is None else value

@@ -22,6 +22,7 @@ from tqdm import tqdm
 
 from aerostab.study.errors import format_value
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
+from aerostab.study.kinds.values import finite_or_none, nan_if_none
 from aerostab.study.limits import SizeEstimate
 
 
@@ -75,11 +76,6 @@ def output_grid(horizon_s: float, output_step_s: float) -> np.ndarray:
     if horizon_s - grid[-1] > 1e-9 * max(1.0, horizon_s):
         grid = np.append(grid, horizon_s)
     return grid
-
-
-def _finite_or_none(value):
-    value = float(value)
-    return value if math.isfinite(value) else None
 
 
 class TrajectoryKind(StudyKind):
@@ -185,14 +181,14 @@ def _run_case(study) -> dict:
             wz_deg_s=np.rad2deg(dense[:, 6]),
             altitude_km=dense[:, 7] / 1e3,
         ),
-        alpha_max_deg=None if failed else _finite_or_none(np.rad2deg(result.alpha_max_rad)),
-        alpha_max_time_s=None if failed else _finite_or_none(result.alpha_max_time_s),
+        alpha_max_deg=None if failed else finite_or_none(np.rad2deg(result.alpha_max_rad)),
+        alpha_max_time_s=None if failed else finite_or_none(result.alpha_max_time_s),
         crossings=int(result.crossings),
         unlocated_crossings=int(result.unlocated_crossings),
         failed=failed,
         failed_time_s=failed_time_s,
-        final_rates_deg_s=dict(zip("xyz", (_finite_or_none(v) for v in final_rates), strict=True)),
-        final_altitude_km=_finite_or_none(result.final_state[7] / 1e3),
+        final_rates_deg_s=dict(zip("xyz", (finite_or_none(v) for v in final_rates), strict=True)),
+        final_altitude_km=finite_or_none(result.final_state[7] / 1e3),
     )
 
 
@@ -232,16 +228,16 @@ def _outputs(labels, per_case) -> KindOutputs:
         )
     cases_table = dict(
         label=np.array(labels, dtype=object),
-        alpha_max_deg=np.array([_nan(c["alpha_max_deg"]) for c in case_summaries]),
-        alpha_max_time_s=np.array([_nan(c["alpha_max_time_s"]) for c in case_summaries]),
+        alpha_max_deg=np.array([nan_if_none(c["alpha_max_deg"]) for c in case_summaries]),
+        alpha_max_time_s=np.array([nan_if_none(c["alpha_max_time_s"]) for c in case_summaries]),
         crossings=np.array([c["crossings"] for c in case_summaries]),
         unlocated_crossings=np.array([c["unlocated_crossings"] for c in case_summaries]),
         failed=np.array([c["failed"] for c in case_summaries]),
         **{
-            f"final_w{axis}_deg_s": np.array([_nan(c["final_rates_deg_s"][axis]) for c in case_summaries])
+            f"final_w{axis}_deg_s": np.array([nan_if_none(c["final_rates_deg_s"][axis]) for c in case_summaries])
             for axis in "xyz"
         },
-        final_altitude_km=np.array([_nan(c["final_altitude_km"]) for c in case_summaries]),
+        final_altitude_km=np.array([nan_if_none(c["final_altitude_km"]) for c in case_summaries]),
     )
 
     # arrays for the Python API: [n_cases, n_points], padded with NaN where cases differ in length
@@ -259,7 +255,3 @@ def _outputs(labels, per_case) -> KindOutputs:
         tables={"trajectory.csv": table, "trajectory_cases.csv": cases_table},
         arrays=arrays,
     )
-
-
-def _nan(value):
-    return np.nan if value is None else value
