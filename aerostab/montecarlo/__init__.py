@@ -1,4 +1,6 @@
-"""Monte Carlo ensembles (SPEC §8): tip-off dispersions and random streams, ensemble statistics.
+"""Monte Carlo ensembles: tip-off dispersions and random streams, ensemble statistics.
+
+The conventions are stated in ``docs/models.md#monte-carlo-conventions``.
 
 ``dispersions`` draws the initial conditions of realisation ``i`` from ``(seed, stream, i)``
 alone; ``statistics`` turns per-realisation results into the reported numbers (empirical CDF
@@ -27,11 +29,13 @@ __getattr__, __dir__, __all__ = lazy_exports(
             "sample_batch",
             "stream_key",
         ),
-        "aerostab.montecarlo.ensemble": (
+        "aerostab.montecarlo.checkpoints": (
             "CheckpointMismatchError",
+            "model_fingerprint",
+        ),
+        "aerostab.montecarlo.ensemble": (
             "EnsembleResult",
             "choose_chunk_size",
-            "model_fingerprint",
             "run_ensemble",
             "run_realisations",
         ),

@@ -1,87 +1,53 @@
 """Monte Carlo ensembles: ``vmap`` inside memory-bounded chunks, sharded over the local devices,
-with checkpoints that a run resumes from (SPEC §8, §10).
+with checkpoints that a run resumes from (docs/models.md#monte-carlo-conventions).
 
-Realisation ``i`` of a study with ``seed`` is a pure function of ``(seed, i)``:
+Realisation ``i`` of a study with ``seed`` is a pure function of ``(seed, i)``: its tip-off
+``(α0, plane angle, ω0)`` is drawn with ``realisation_key(seed, "tip_off", i)``
+(:mod:`aerostab.montecarlo.dispersions`), its initial state is
+:func:`aerostab.dynamics.initial_state`, and :func:`aerostab.simulate.simulate` integrates it over
+the horizon keeping only running reductions (α_max and its time, crossing counters, the state), so
+a realisation's memory does not grow with the horizon.
 
-1. ``key_i = realisation_key(seed, "tip_off", i)`` (:mod:`aerostab.montecarlo.dispersions`);
-2. ``(α0, plane angle, ω0) = tip_off.sample(key_i)``;
-3. ``y0 = initial_state(model, α0, ω0, rates_frame=tip_off.rates.frame, plane_angle_rad=plane)``;
-4. :func:`aerostab.simulate.simulate` over the horizon without history: the integrator keeps
-   only running reductions (α_max and its time, crossing counters, the state), so the memory
-   of a realisation does not grow with the horizon.
-
-Chunking. The realisations ``0 … n−1`` are put in the order of :func:`schedule` (sorted by
-tip-off rate, so that a chunk holds lanes of similar work) and cut into chunks of
-``chunk_size``; the same two compiled programs (below) run every chunk. Their batch has a fixed
-number of lanes (the chunk size rounded up to whole vector registers on every device), and a short chunk (the
-last one) is padded with repeats of its last index whose results are dropped, so nothing ever
-recompiles. Each lane of the ``vmap`` is the same scalar program (the integrator lets every lane
-choose its own step lengths, no lane waits for another), so the result of realisation ``i`` does
-not depend on the chunk it is in, on the chunk size or on the device count — bit for bit, which
-the tests check for several chunk sizes and for 1 and 2 devices.
+Chunking. The realisations are put in :func:`schedule`'s order (by tip-off rate, so that a chunk
+holds lanes of similar work) and cut into chunks of ``chunk_size``. The compiled batch has a fixed
+lane count (each device's share rounded up to whole vector registers, :data:`LANE_MULTIPLE`); a
+short chunk is padded with repeats of its last index, whose results are dropped, so nothing
+recompiles. Every lane is the same scalar program choosing its own steps, so the result of
+realisation ``i`` does not depend on its chunk, the chunk size or the device count, bit for bit
+(the tests check several chunk sizes and 1 and 2 devices).
 
 Sharding. A chunk runs as two programs over a 1-D :class:`jax.sharding.Mesh` of
-:func:`jax.local_devices` (axis ``"realisations"``), each traced and compiled once:
+:func:`jax.local_devices` (axis ``"realisations"``), each compiled once: the initial states are
+drawn on the mesh's first device (:func:`_draw_initial_states`), then integrated by one
+``shard_map`` program (:func:`_integrate_sharded`) in which every device steps its own lanes, the
+model replicated, no communication. The draw is kept on one device because inside a partitioned
+program XLA groups its arithmetic differently and LLVM's FMA contraction follows (measured: 1 ulp
+of ``y0`` on 2 CPU devices). Measured on the 2-core VM (2 CPU devices): the first chunk took 3.6 s
+(tracing and compiling both) against 9.4 s for a program per device called from threads, and the
+chunks ran 25 % faster. On the CPU, :func:`aerostab.compilation.configure_cpu_backend` makes one
+device per core (the CLI calls it).
 
-1. the initial states are drawn on the mesh's first device (:func:`_draw_initial_states`, a small
-   single-device program);
-2. the padded states are laid out with ``NamedSharding(mesh, PartitionSpec("realisations"))`` and
-   integrated by one ``shard_map`` program (:func:`_integrate_sharded`): every device steps its
-   own lanes in its own loop, with the model replicated and no communication.
+Memory. Without a given ``chunk_size`` the chunk is ``memory_budget_bytes`` (per device) over
+:data:`BYTES_PER_REALISATION`, capped by ``max_chunk_size`` (frequent checkpoints and progress)
+and by ``n``, rounded down to a multiple of the device count. XLA's memory analysis of the
+compiled chunk on CPU reports about 0.7 kB per lane, well inside the estimate.
 
-Why two. The integration is elementwise per lane and gives the same bits in any chunk and on 1 or
-N devices. The draw does not: inside a partitioned program XLA groups its arithmetic (the norm of
-the orbital frame's axes, a cross product) into other loops, and where LLVM contracts a multiply
-and an add into one FMA depends on that grouping (measured: 1 ulp of ``y0`` on 2 CPU devices).
-Drawn by one single-device program, the states are the same whatever the mesh. Measured on the
-2-core VM (2 CPU devices, the benchmark problem): the first chunk took 3.6 s (tracing and
-compiling both programs) where a single-device program per device, called from a thread per
-device, took 9.4 s (two compilations), and the chunks ran 25 % faster.
-On the CPU, :func:`aerostab.compilation.configure_cpu_backend` makes one device per core (the CLI
-calls it), which is how the ensemble uses every core. The lanes per device are padded to a
-multiple of :data:`LANE_MULTIPLE`, so that no lane falls into the scalar tail of a vectorised loop.
+Checkpoints (``checkpoint_dir``, :mod:`aerostab.montecarlo.checkpoints`): a chunk file per finished
+chunk beside a manifest of seed, size, chunk size, schedule, the caller's ``fingerprint`` (the
+study's values by dotted key, when given as a mapping) and a hash of model, dispersion, horizon
+and integrator. ``resume=True`` loads the finished chunks and computes only the others; a manifest
+that does not match is refused, naming what differs.
 
-Memory. Without a given ``chunk_size``, the chunk size is ``memory_budget_bytes`` (per device)
-over :data:`BYTES_PER_REALISATION`, capped by ``max_chunk_size`` (so that checkpoints and the
-progress bar stay frequent) and by ``n`` (no padding beyond the ensemble), and rounded down
-to a multiple of the device count. The per-realisation estimate counts float64 words (see
-:data:`BYTES_PER_REALISATION`); XLA's own memory analysis of the compiled chunk on CPU reports
-about 0.7 kB per lane (temporaries + outputs), well inside it. The model, the atmosphere table
-and the per-realisation results on the host (``n × 20`` words) come on top and do not grow with
-the chunk.
-
-Checkpoints (``checkpoint_dir``). Each finished chunk is written as
-``chunk_<start>_<stop>.npz`` (positions in the schedule; the file holds the realisation
-indices with the results; a temporary file, then ``os.replace``: a file that exists is
-complete), next to ``manifest.json`` (seed, ``n_realisations``, chunk size, schedule, the caller's
-``fingerprint`` of the study and a hash of the model, dispersion, horizon and integrator; a
-fingerprint given as a mapping, the study's values, is stored by dotted key as ``inputs`` beside
-its hash). ``resume=True`` loads the finished chunks and computes only the missing ones; a
-manifest that does not match the run is refused (:func:`resume_refused`: one line per study key
-that differs, or per manifest entry) instead of mixing results. A chunk file that cannot be read
-(truncated, corrupt) is only a cache: a warning names it and its chunk is computed again, which
-gives the same bits. ``resume=False`` starts over (old chunk files of the folder are removed). The
-folder helpers (:func:`prepare_checkpoints`, :func:`save_chunk`, :func:`load_chunk`,
-:func:`finished_chunks`, :func:`load_finished_chunks`) serve the other chunked runners too (the
-magnetic study kinds).
-
-Failures. A realisation whose state becomes non-finite (e.g. a decaying orbit that leaves the
-atmosphere's altitude range, or a non-finite tip-off) has ``failed = True`` and NaN α_max; it
-stays in the arrays, is counted in :attr:`EnsembleResult.n_failed`, shown on the progress bar
-and reported by a :class:`RuntimeWarning` — never dropped.
+Failures. A realisation whose state becomes non-finite (e.g. an orbit decaying out of the
+atmosphere's altitude range) has ``failed = True`` and NaN α_max; it stays in the arrays, is
+counted in :attr:`EnsembleResult.n_failed`, shown on the progress bar and reported by a
+:class:`RuntimeWarning`, never dropped.
 """
 
 import dataclasses
-import functools
-import hashlib
-import json
-import os
-import re
 import sys
 import time
 import warnings
-import zipfile
-import zlib
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import NamedTuple
@@ -95,6 +61,16 @@ from tqdm import tqdm
 
 from aerostab import compilation
 from aerostab.dynamics import STATE_SIZE, AttitudeModel, initial_state
+from aerostab.montecarlo.checkpoints import (
+    dotted_inputs,
+    finished_chunks,
+    inputs_fingerprint,
+    load_chunk,
+    load_finished_chunks,
+    model_fingerprint,
+    prepare_checkpoints,
+    save_chunk,
+)
 from aerostab.montecarlo.dispersions import TipOff, realisation_key, sample_batch
 from aerostab.precision import require_x64
 from aerostab.simulate import Integrator, simulate
@@ -117,9 +93,7 @@ DEFAULT_MAX_CHUNK_SIZE = 4096
 #: times 4 for buffers that XLA materialises across the batch between fusions.
 BYTES_PER_REALISATION = 8 * 4 * (17 + 63 + 96 + 16 + 22)
 
-_MANIFEST = "manifest.json"
 _CHECKPOINT_FORMAT = "aerostab-ensemble-checkpoint/2"
-_CHUNK_FILE = re.compile(r"^chunk_(\d+)_(\d+)\.npz$")
 
 #: Per-realisation arrays of an :class:`EnsembleResult`: name → (trailing shape, dtype).
 FIELDS = {
@@ -133,40 +107,6 @@ FIELDS = {
     "crossings": ((), np.int64),
     "unlocated_crossings": ((), np.int64),
 }
-
-
-class CheckpointMismatchError(RuntimeError):
-    """A checkpoint folder holds chunks of a different run (seed, size, chunking or model).
-
-    Raised as the error of :func:`resume_refused`, which is also a
-    :class:`~aerostab.study.StudyError` (``aerostab run --resume`` exits 2 listing what differs).
-    """
-
-
-class UnreadableChunkError(CheckpointMismatchError):
-    """A chunk file cannot be read (truncated, corrupt): :func:`load_finished_chunks` has it computed again."""
-
-
-@functools.cache
-def _resume_refused_type() -> type:
-    # made on first use: aerostab.study, where StudyError lives, imports this module
-    from aerostab.study.errors import StudyError
-
-    class ResumeRefusedError(StudyError, CheckpointMismatchError):
-        """A checkpoint that ``--resume`` cannot continue: a CheckpointMismatchError and a StudyError."""
-
-    ResumeRefusedError.__module__ = __name__
-    return ResumeRefusedError
-
-
-def resume_refused(issues: list[str]) -> CheckpointMismatchError:
-    """The error that refuses to resume from a checkpoint: ``issues``, one line per problem.
-
-    A :class:`CheckpointMismatchError` that is also a :class:`~aerostab.study.StudyError`: the
-    study (or an option) asks for a run that the checkpoint does not hold, so ``aerostab run
-    --resume`` prints each line, exits 2 and keeps the checkpoint.
-    """
-    return _resume_refused_type()(issues)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -360,13 +300,8 @@ def _place(model, tip_off, seed, mesh: Mesh) -> _Placed:
 
 
 def _run_lanes(placed: _Placed, indices: np.ndarray, lanes: int, horizon_s, integrator):
-    """One chunk: ``indices`` padded to ``lanes``; numpy results, padding dropped.
-
-    Two programs, each compiled once: the initial states are drawn on the mesh's first device
-    (:func:`_draw_initial_states`), then laid out with ``NamedSharding(mesh,
-    PartitionSpec("realisations"))`` and integrated by one ``shard_map`` program in which every
-    device steps its own lanes (:func:`_integrate_sharded`).
-    """
+    """One chunk: ``indices`` padded to ``lanes``, drawn on one device, integrated sharded (the module
+    notes); numpy results, padding dropped."""
     count = len(indices)
     padded = np.concatenate([indices, np.full(lanes - count, indices[-1], dtype=indices.dtype)])
     model, tip_off, seed = placed.draw
@@ -484,247 +419,24 @@ def schedule(tip_off: TipOff, seed: int, n_realisations: int, chunk_size: int) -
 # Checkpoints
 
 
-def model_fingerprint(*trees) -> str:
-    """SHA-256 of pytrees: their structure (classes, static fields) and every array leaf's bytes."""
-    digest = hashlib.sha256()
-    for tree in trees:
-        leaves, treedef = jax.tree_util.tree_flatten(tree)
-        digest.update(str(treedef).encode())
-        for leaf in leaves:
-            if eqx.is_array(leaf) or isinstance(leaf, np.generic):
-                array = np.asarray(leaf)
-                digest.update(f"{array.dtype}{array.shape}".encode())
-                digest.update(np.ascontiguousarray(array).tobytes())
-            else:
-                digest.update(repr(leaf).encode())
-    return digest.hexdigest()
-
-
-def _atomic_write_bytes(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "wb") as handle:
-            write(handle)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
-# The helpers below are shared with the other chunked runners (the magnetic study kinds): a
-# folder of ``chunk_<start>_<stop>.npz`` files (positions in the runner's own order) beside a
-# ``manifest.json`` that identifies the run.
-
-
-def chunk_path(directory: Path, start: int, stop: int) -> Path:
-    """``directory/chunk_<start>_<stop>.npz``: the checkpoint of positions ``start … stop − 1``."""
-    return Path(directory) / f"chunk_{start}_{stop}.npz"
-
-
-def save_chunk(directory: Path, start: int, stop: int, indices: np.ndarray, arrays: dict[str, np.ndarray]) -> None:
-    """Write a finished chunk: its ``indices`` and ``arrays`` (a temporary file, then ``os.replace``)."""
-    _atomic_write_bytes(chunk_path(directory, start, stop), lambda handle: np.savez(handle, indices=indices, **arrays))
-
-
-def load_chunk(path: Path, indices: np.ndarray, shapes: dict[str, tuple]) -> dict[str, np.ndarray]:
-    """The arrays ``shapes`` names from a chunk file, checked: the chunk must hold ``indices``.
-
-    ``shapes`` maps each array name to its expected shape (``None`` for a length not known in
-    advance). Raises :class:`CheckpointMismatchError` for an unreadable or foreign chunk.
-    """
-    try:
-        data = np.load(path, allow_pickle=False)
-        if not isinstance(data, np.lib.npyio.NpzFile):
-            raise ValueError("not an .npz archive")
-        with data:
-            arrays = {name: data[name] for name in shapes}
-            saved_indices = data["indices"]
-    except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile, zlib.error) as error:
-        message = f"checkpoint {path} is unreadable or incomplete ({type(error).__name__}: {error})"
-        raise UnreadableChunkError(message) from error
-    start_over = "remove it, or run without --resume to start over"
-    if not np.array_equal(saved_indices, indices):
-        raise resume_refused(
-            [f"--resume: checkpoint {path} holds other realisations than this run's schedule; {start_over}"]
-        )
-    for name, shape in shapes.items():
-        actual = arrays[name].shape
-        fits = len(actual) == len(shape) and all(w is None or g == w for g, w in zip(actual, shape, strict=True))
-        if not fits:
-            expected = tuple("any" if want is None else want for want in shape)
-            raise resume_refused(
-                [f"--resume: checkpoint {path}: {name} has shape {actual}, expected {expected}; {start_over}"]
-            )
-    return arrays
-
-
-def load_finished_chunks(directory: Path, done, load: Callable) -> tuple[dict, list]:
-    """``({(start, stop): arrays}, redo)``: the finished chunks ``done``, read by ``load(path, start, stop)``.
-
-    A chunk file that cannot be read (truncated or corrupt, :class:`UnreadableChunkError`) is only
-    a cache: a :class:`RuntimeWarning` names it, and its ``(start, stop)`` is in ``redo``, for the
-    caller to compute again as an uninterrupted run does (so the results keep their bits; the new
-    file replaces the bad one).
-    """
-    parts, redo = {}, []
-    for start, stop in done:
-        try:
-            parts[(start, stop)] = load(chunk_path(directory, start, stop), start, stop)
-        except UnreadableChunkError as error:
-            warnings.warn(f"{error}; computing that chunk again", RuntimeWarning, stacklevel=2)
-            redo.append((start, stop))
-    return parts, redo
-
-
 def _load_chunk(path: Path, indices: np.ndarray) -> dict[str, np.ndarray]:
     count = len(indices)
     return load_chunk(path, indices, {name: (count, *shape) for name, (shape, _) in FIELDS.items()})
 
 
-_MISSING = object()
-
-
-def _shown(value) -> str:
-    from aerostab.study.errors import format_value  # see _resume_refused_type
-
-    return "nothing" if value is _MISSING else format_value(value)
-
-
-def dotted_inputs(mapping: Mapping, prefix: str = "") -> dict:
-    """A nested mapping by dotted key, in JSON values (as a manifest reads back): ``{"orbit.altitude_km": 330.0}``."""
-    flat = {}
-    for key, value in mapping.items():
-        if isinstance(value, Mapping) and value:
-            flat.update(dotted_inputs(value, f"{prefix}{key}."))
-        else:
-            flat[f"{prefix}{key}"] = value
-    return json.loads(json.dumps(flat))
-
-
-def _input_differences(saved_inputs: dict, inputs: dict) -> tuple[list[str], list[tuple]]:
-    """Lines ``key: the checkpoint was made with A, got B`` for the dotted keys whose values differ, and the pairs."""
-    lines, pairs = [], []
-    for key in {**dict.fromkeys(inputs), **dict.fromkeys(saved_inputs)}:  # this run's keys first
-        mine, theirs = inputs.get(key, _MISSING), saved_inputs.get(key, _MISSING)
-        if mine != theirs:
-            lines.append(f"{key}: the checkpoint was made with {_shown(theirs)}, got {_shown(mine)}")
-            pairs.append((theirs, mine))
-    return lines, pairs
-
-
-def manifest_differences(saved: dict, manifest: dict) -> list[str]:
-    """One line per difference between a checkpoint's manifest (``saved``) and this run's.
-
-    With ``inputs`` on both sides (the study's values by dotted key) and different hashes
-    (``fingerprint``), each key whose value differs: ``orbit.altitude_km: the checkpoint was made
-    with 400, got 380``. Then the other entries that differ, ``--resume: the checkpoint's seed is
-    11, this run's 12``, leaving out those that an input's difference explains (the same two
-    values) and, when inputs differ, the hashes (they differ with them).
-    """
-    lines: list[str] = []
-    explained = []
-    inputs, saved_inputs = manifest.get("inputs"), saved.get("inputs")
-    if (
-        isinstance(inputs, dict)
-        and isinstance(saved_inputs, dict)
-        and saved.get("fingerprint") != manifest.get("fingerprint")
-    ):
-        lines, explained = _input_differences(saved_inputs, inputs)
-    inputs_differ = bool(lines)
-    for key in {**dict.fromkeys(manifest), **dict.fromkeys(saved)}:
-        mine, theirs = manifest.get(key, _MISSING), saved.get(key, _MISSING)
-        if key == "inputs" or mine == theirs or (theirs, mine) in explained:
-            continue
-        if inputs_differ and key in ("fingerprint", "model_fingerprint"):
-            continue
-        if key == "model_fingerprint":
-            lines.append(
-                "--resume: the checkpoint was made with another model, dispersion or integrator (its model_fingerprint "
-                "differs): by another version of aerostab or of its data"
-            )
-        else:
-            lines.append(f"--resume: the checkpoint's {key} is {_shown(theirs)}, this run's {_shown(mine)}")
-    return lines
-
-
-def check_resumable(directory: Path, study_values: Mapping) -> None:
-    """Refuse at once (:func:`resume_refused`) to resume from ``directory`` with other study values.
-
-    For a study of several cases, each with its own checkpoint folder: called for every case
-    before any runs, so that a changed later case is reported before an earlier one is computed.
-    Only the saved ``inputs`` are compared (the rest, :func:`prepare_checkpoints` checks when the
-    case runs); a folder without a manifest, or a manifest without inputs, passes.
-    """
-    path = Path(directory) / _MANIFEST
-    try:
-        saved = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return
-    saved_inputs = saved.get("inputs") if isinstance(saved, dict) else None
-    if not isinstance(saved_inputs, dict):
-        return
-    lines, _ = _input_differences(saved_inputs, dotted_inputs(study_values))
-    if lines:
-        head = (
-            f"--resume: the checkpoints in {directory} belong to a different run; resume with the same study "
-            "and options, or run without --resume to start over"
-        )
-        raise resume_refused([head, *lines])
-
-
-def prepare_checkpoints(directory: Path, manifest: dict, resume: bool, chunk_size: int | None) -> dict:
-    """Check or (re)start a checkpoint folder; returns the manifest in force.
-
-    With ``resume`` and a ``manifest.json`` in ``directory``: the saved manifest must match
-    ``manifest`` (JSON-able; a ``chunk_size`` of the saved one is adopted when the caller did
-    not choose one, ``chunk_size=None``), else :func:`resume_refused` lists what differs
-    (:func:`manifest_differences`: the study's dotted keys where the manifest holds ``inputs``).
-    Otherwise the folder starts over: its chunk files are removed and ``manifest`` is written.
-    """
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    path = directory / _MANIFEST
-    if resume and path.exists():
-        try:
-            saved = json.loads(path.read_text(encoding="utf-8"))
-            if not isinstance(saved, dict):
-                raise ValueError("not a JSON object")
-        except (OSError, ValueError) as error:
-            message = (
-                f"--resume: {path} is unreadable ({error}); run without --resume (or remove {directory}) to start over"
-            )
-            raise resume_refused([message]) from error
-        saved_chunk = saved.get("chunk_size")
-        if chunk_size is None and isinstance(saved_chunk, int) and saved_chunk > 0:
-            # resume with the chunking the checkpoints were made with
-            manifest = {**manifest, "chunk_size": saved_chunk}
-        differences = manifest_differences(saved, manifest)
-        if differences:
-            head = (
-                f"--resume: the checkpoints in {directory} belong to a different run; resume with the same study "
-                "and options, or run without --resume to start over"
-            )
-            raise resume_refused([head, *differences])
-        return manifest
-    for stale in directory.iterdir():
-        if _CHUNK_FILE.match(stale.name):
-            stale.unlink()
-    _atomic_write_bytes(path, lambda handle: handle.write((json.dumps(manifest, indent=2) + "\n").encode()))
-    return manifest
-
-
-def finished_chunks(directory: Path | None, bounds, resume: bool) -> tuple[list, list]:
-    """``(done, todo)``: the ``(start, stop)`` of ``bounds`` whose chunk file exists (only with
-    ``resume`` and a folder), and the others, in order."""
-    done, todo = [], []
-    for start, stop in bounds:
-        if resume and directory is not None and chunk_path(directory, start, stop).exists():
-            done.append((start, stop))
-        else:
-            todo.append((start, stop))
-    return done, todo
+def _manifest(model, tip_off, seed, n, chunk, horizon_s, integrator, fingerprint) -> dict:
+    """The checkpoint manifest of a run; a ``fingerprint`` mapping is stored by dotted key beside its hash."""
+    inputs = dotted_inputs(fingerprint) if isinstance(fingerprint, Mapping) else None
+    return {
+        "format": _CHECKPOINT_FORMAT,
+        "seed": int(seed),
+        "n_realisations": n,
+        "chunk_size": chunk,
+        "schedule": SCHEDULE,
+        "fingerprint": fingerprint if inputs is None else inputs_fingerprint(inputs),
+        "model_fingerprint": model_fingerprint(model, tip_off, float(horizon_s), integrator),
+        **({"inputs": inputs} if inputs is not None else {}),
+    }
 
 
 # --------------------------------------------------------------------------------------------
@@ -749,7 +461,7 @@ def run_ensemble(
     devices: Sequence | None = None,
     on_chunk: Callable[[int, int], None] | None = None,
 ) -> EnsembleResult:
-    """Run realisations ``0 … n_realisations − 1`` of the tip-off dispersion ``tip_off`` (SPEC §8).
+    """Run realisations ``0 … n_realisations − 1`` of the tip-off dispersion ``tip_off``.
 
     Args:
         model: the attitude model (spacecraft, environment, torques).
@@ -764,11 +476,9 @@ def run_ensemble(
             size of the checkpoints. Results do not depend on it.
         checkpoint_dir: folder for finished chunks and the manifest (none: no checkpoints).
         resume: load the finished chunks of ``checkpoint_dir`` and compute only the others.
-        fingerprint: identity of the study, stored in the manifest and checked on resume,
-            together with a hash of model, dispersion, horizon and integrator: a string (e.g. a
-            hash of the resolved study file), or the study's values as a JSON-able mapping (e.g.
-            ``study.model_dump(mode="json")``), stored by dotted key beside its hash, so that a
-            resume with another study names the keys that differ.
+        fingerprint: identity of the study, stored in the manifest and checked on resume: a
+            string, or the study's values as a JSON-able mapping (``study.model_dump(mode="json")``),
+            stored by dotted key beside its hash so that a refused resume names the keys that differ.
         progress: tqdm bar over the chunks on stderr (``None``: only on a terminal).
         devices: devices to shard the chunks over (default: all local devices).
         on_chunk: called with ``(start, stop)`` after each computed chunk is stored.
@@ -788,25 +498,11 @@ def run_ensemble(
     n_devices = int(mesh.devices.size)
     chosen = None if chunk_size is None else int(chunk_size)
 
+    chunk = chosen or choose_chunk_size(n, n_devices, memory_budget_bytes, max_chunk_size=max_chunk_size)
     directory = None if checkpoint_dir is None else Path(checkpoint_dir)
     if directory is not None:
-        inputs = dotted_inputs(fingerprint) if isinstance(fingerprint, Mapping) else None
-        if inputs is not None:
-            fingerprint = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
-        manifest = {
-            "format": _CHECKPOINT_FORMAT,
-            "seed": int(seed),
-            "n_realisations": n,
-            "chunk_size": chosen or choose_chunk_size(n, n_devices, memory_budget_bytes, max_chunk_size=max_chunk_size),
-            "schedule": SCHEDULE,
-            "fingerprint": fingerprint,
-            "model_fingerprint": model_fingerprint(model, tip_off, float(horizon_s), integrator),
-            **({"inputs": inputs} if inputs is not None else {}),
-        }
-        manifest = prepare_checkpoints(directory, manifest, resume, chosen)
-        chunk = int(manifest["chunk_size"])
-    else:
-        chunk = chosen or choose_chunk_size(n, n_devices, memory_budget_bytes, max_chunk_size=max_chunk_size)
+        manifest = _manifest(model, tip_off, seed, n, chunk, horizon_s, integrator, fingerprint)
+        chunk = int(prepare_checkpoints(directory, manifest, resume, chosen)["chunk_size"])
 
     lanes = _lanes(chunk, n_devices)
     placed = _place(model, tip_off, seed, mesh)

@@ -1,6 +1,6 @@
-"""Chunked, sharded, checkpointed Monte Carlo runner (SPEC §8): the same bits whatever the chunk
-size, device count or interruptions, one compilation for all chunks, failures reported, and an
-independent check against a plain loop of :func:`aerostab.simulate.simulate`."""
+"""Chunked, sharded, checkpointed Monte Carlo runner (docs/models.md#monte-carlo-conventions): the
+same bits whatever the chunk size, device count or interruptions, one compilation for all chunks,
+failures reported, and an independent check against a plain loop of :func:`aerostab.simulate.simulate`."""
 
 import json
 import os
@@ -18,10 +18,10 @@ import pytest
 import aerostab as A
 from aerostab.environment import CircularOrbit, Environment
 from aerostab.montecarlo import ensemble
+from aerostab.montecarlo.checkpoints import CheckpointMismatchError
 from aerostab.montecarlo.dispersions import AngleDispersion, NormalRates, TipOff, realisation_key
 from aerostab.montecarlo.ensemble import (
     BYTES_PER_REALISATION,
-    CheckpointMismatchError,
     choose_chunk_size,
     run_ensemble,
     run_realisations,

@@ -17,8 +17,9 @@ import aerostab as A
 from aerostab import cli
 from aerostab.environment import CircularOrbit, Environment
 from aerostab.montecarlo import ensemble
+from aerostab.montecarlo.checkpoints import CheckpointMismatchError
 from aerostab.montecarlo.dispersions import AngleDispersion, NormalRates, TipOff
-from aerostab.montecarlo.ensemble import CheckpointMismatchError, run_ensemble
+from aerostab.montecarlo.ensemble import run_ensemble
 from aerostab.simulate import Integrator
 from aerostab.study import StudyError, load_study
 from aerostab.study.kinds import magnetic

@@ -298,7 +298,7 @@ class AlphaMaxCdfKind(StudyKind):
 
     def run(self, cases, context: RunContext) -> KindOutputs:
         if context.resume:  # every case's checkpoint checked before any case runs
-            from aerostab.montecarlo.ensemble import check_resumable
+            from aerostab.montecarlo.checkpoints import check_resumable
 
             for index, case in enumerate(cases):
                 check_resumable(context.checkpoint_dir / str(index), _fingerprint(case.study))

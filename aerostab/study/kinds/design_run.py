@@ -6,7 +6,6 @@ physics objects, calls the optimiser and the verifications, and turns the result
 
 import json
 import math
-import os
 import pickle
 import sys
 import time
@@ -15,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from aerostab.montecarlo.checkpoints import MANIFEST, check_resumable, dotted_inputs, write_atomically
 from aerostab.study.kinds.base import KindOutputs
 from aerostab.study.kinds.design_optimisation import _study_value, _value, analytic_design, design_parameter
 from aerostab.study.kinds.design_sections import CERTIFICATE_REALISATIONS, objective_weights
@@ -332,7 +332,6 @@ def _case_summary(run) -> dict:
 
 
 _CASE_FILE = "case.pkl"
-_MANIFEST = "manifest.json"
 
 
 def _case_values(case) -> dict:
@@ -346,8 +345,6 @@ def run_cases_with_checkpoints(cases, context) -> list[dict]:
     refused, naming the keys that differ), then the finished cases are loaded and only the others
     run. A case is the unit: an interrupted case starts again (its iterations take seconds).
     """
-    from aerostab.montecarlo.ensemble import check_resumable, dotted_inputs
-
     folders = [Path(context.checkpoint_dir) / str(index) for index in range(len(cases))]
     if context.resume:
         for folder, case in zip(folders, cases, strict=True):
@@ -364,11 +361,9 @@ def run_cases_with_checkpoints(cases, context) -> list[dict]:
         run = run_design_case(case, context)
         folder.mkdir(parents=True, exist_ok=True)
         manifest = {"format": "aerostab-design-checkpoint/1", "inputs": dotted_inputs(_case_values(case))}
-        (folder / _MANIFEST).write_text(json.dumps(manifest, sort_keys=True), encoding="utf-8")
-        temporary = folder / f".{_CASE_FILE}.tmp-{os.getpid()}"
+        write_atomically(folder / MANIFEST, json.dumps(manifest, sort_keys=True).encode())
         # the study's model class is made at run time (not picklable): the case gives it back on load
-        temporary.write_bytes(pickle.dumps({key: value for key, value in run.items() if key != "study"}))
-        os.replace(temporary, saved)  # a case file that exists is complete
+        write_atomically(saved, pickle.dumps({key: value for key, value in run.items() if key != "study"}))
         runs.append(run)
     return runs
 

@@ -41,9 +41,9 @@ the median final rate, ``spun_up`` if any realisation spun up, and the distribut
 run's checkpoint folder, ``group_<k>/chunk_<start>_<stop>.npz`` (its lanes, their case and
 realisation indices, and the records), beside a ``manifest.json`` that holds the inputs the
 records depend on (:func:`checkpoint_inputs`), their hash and a hash of the built model,
-controller, cyclogram and initial states (the helpers of :mod:`aerostab.montecarlo.ensemble`).
+controller, cyclogram and initial states (:mod:`aerostab.montecarlo.checkpoints`).
 A resumed run loads the finished chunks and computes only the others; a manifest that does not
-match is refused (:func:`aerostab.montecarlo.ensemble.resume_refused`: a StudyError, exit 2) naming
+match is refused (:func:`aerostab.montecarlo.checkpoints.resume_refused`: a StudyError, exit 2) naming
 the dotted keys that differ. A chunk file that cannot be read (truncated, corrupt) is computed
 again, with a warning that names it. Without ``--resume`` a run starts over. The missing chunks
 run exactly as in an uninterrupted run (the same lanes, padding and chunk size, the latter taken
@@ -51,8 +51,6 @@ from the manifest), so a resumed run gives the same bits.
 """
 
 import dataclasses
-import hashlib
-import json
 import math
 import sys
 from pathlib import Path
@@ -67,16 +65,20 @@ from aerostab import compilation
 from aerostab.control import metrics
 from aerostab.detumbling import DetumblingSteps, simulate_detumbling
 from aerostab.dynamics import STATE_SIZE, initial_state
-from aerostab.montecarlo.dispersions import realisation_keys, sample_batch
-from aerostab.montecarlo.ensemble import (
+from aerostab.montecarlo.checkpoints import (
     chunk_path,
+    dotted_inputs,
     finished_chunks,
+    inputs_fingerprint,
     load_chunk,
+    load_finished_chunks,
     model_fingerprint,
     prepare_checkpoints,
+    resume_refused,
     save_chunk,
-    whole_vector_lanes,
 )
+from aerostab.montecarlo.dispersions import realisation_keys, sample_batch
+from aerostab.montecarlo.ensemble import whole_vector_lanes
 from aerostab.study.build import (
     build_controller,
     build_cyclogram,
@@ -240,16 +242,6 @@ def _run_chunk(model, y0s, keys, horizon_s, cyclogram, magnetometer, controller,
 CHECKPOINT_FORMAT = "aerostab-detumbling-checkpoint/1"
 
 
-def _flatten(mapping: dict, prefix: str = "") -> dict:
-    flat = {}
-    for key, value in mapping.items():
-        if isinstance(value, dict):
-            flat.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            flat[f"{prefix}{key}"] = value
-    return flat
-
-
 def checkpoint_inputs(cases, members) -> dict:
     """The resolved inputs that the records of a group of cases depend on, by dotted key (JSON values).
 
@@ -260,15 +252,15 @@ def checkpoint_inputs(cases, members) -> dict:
     ``cases.<i>.label`` and ``cases.<i>.initial.…``, ``i`` the case's index in the study.
     """
     first = cases[members[0]].study
-    inputs = _flatten(first.model_dump(mode="json", exclude={"name", "description", "detumbling", "initial"}))
+    inputs = dotted_inputs(first.model_dump(mode="json", exclude={"name", "description", "detumbling", "initial"}))
     inputs.pop("montecarlo.chunk_size", None)
     if first.control.mode != "none":
         inputs.pop("simulation.output_step_s", None)
     for index in members:
         case = cases[index]
         inputs[f"cases.{index}.label"] = case.label
-        inputs.update(_flatten(case.study.initial.model_dump(mode="json"), f"cases.{index}.initial."))
-    return json.loads(json.dumps(inputs))  # as the manifest reads back
+        inputs.update(dotted_inputs(case.study.initial.model_dump(mode="json"), f"cases.{index}.initial."))
+    return inputs
 
 
 def _chunk_shapes(count: int, n_first: int) -> dict[str, tuple]:
@@ -354,7 +346,7 @@ def _prepare_group(cases, members, position: int, context, kind_name: str) -> _G
             lanes=n_lanes,
             chunk_size=chunk,
             inputs=inputs,
-            fingerprint=hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16],
+            fingerprint=inputs_fingerprint(inputs),
             model_fingerprint=model_fingerprint(model, magnetometer, controller, cyclogram, steps, horizon_s, y0_all),
         )
         manifest = prepare_checkpoints(directory, manifest, context.resume, first.montecarlo.chunk_size)
@@ -402,8 +394,6 @@ def _compute_chunk(group: _Group, start: int, stop: int) -> dict:
 
 
 def _load_group_chunk(group: _Group, start: int, stop: int) -> dict:
-    from aerostab.montecarlo.ensemble import resume_refused
-
     lanes = np.arange(start, stop)
     shapes = _chunk_shapes(lanes.size, int(np.count_nonzero(lanes % group.n_real == 0)))
     path = chunk_path(group.directory, start, stop)
@@ -419,14 +409,12 @@ def run_detumbling_cases(cases, context, kind_name: str) -> list[CaseRun]:
     """Simulate every realisation of every case (grouped and chunked, see the module docstring).
 
     With ``context.checkpoint_dir`` each finished chunk of a group is saved in
-    ``<checkpoint_dir>/group_<k>/`` (:mod:`aerostab.montecarlo.ensemble`'s chunk files and
+    ``<checkpoint_dir>/group_<k>/`` (:mod:`aerostab.montecarlo.checkpoints`' chunk files and
     manifest; the manifest holds :func:`checkpoint_inputs`, their hash and a hash of the built
     model, controller, cyclogram and initial states); ``context.resume`` loads the finished
     chunks and computes only the others (and those whose file cannot be read), or refuses
-    (:func:`~aerostab.montecarlo.ensemble.resume_refused`) naming the inputs that differ.
+    (:func:`~aerostab.montecarlo.checkpoints.resume_refused`) naming the inputs that differ.
     """
-    from aerostab.montecarlo.ensemble import load_finished_chunks, resume_refused
-
     grouped: dict[str, list[int]] = {}
     for index, case in enumerate(cases):
         grouped.setdefault(_group_key(case.study), []).append(index)
