@@ -17,7 +17,7 @@ after detumbling, is set. ``design.report_altitude_km`` adds that tolerance at o
 
 import functools
 import math
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal, NamedTuple, Union
 
 import numpy as np
 from pydantic import Field
@@ -205,136 +205,18 @@ class DesignBoundKind(StudyKind):
         return SizeEstimate(table_rows=rows, drivers={"rows": "design.altitude_km"})
 
     def run(self, cases, context: RunContext) -> KindOutputs:
-        from aerostab.analytic import design
-        from aerostab.study.build import box_parameters, circular_flow
-
-        required_bound, allowed_bound = _bounds()
         rows, nomogram, spacecraft_rows, tolerated = [], [], [], []
         for case in cases:
-            study, section = case.study, case.study.design
-            box = box_parameters(study.spacecraft)
-            law = section.rates.law
-            rate_key, allowed_key, _ = _LAW_KEYS[law]
-            rates_deg_s = np.asarray(getattr(section.rates, rate_key), dtype=float)
-            altitudes_km = grid_values(section.altitude_km)
-            alpha_star = np.asarray(section.alpha_star_deg, dtype=float)
-            pressure = circular_flow(study.environment.atmosphere, altitudes_km)["dynamic_pressure_Pa"]
-            c0, d_spacecraft = box["drag_coefficient"], box["design_parameter_m_per_kg"]
-            p_star, alpha0 = section.p_star, math.radians(section.alpha0_deg)
-            # [altitude, α*, rate]
-            required = np.asarray(
-                required_bound[law](
-                    np.deg2rad(rates_deg_s)[None, None, :],
-                    p_star,
-                    np.deg2rad(alpha_star)[None, :, None],
-                    alpha0,
-                    c0,
-                    pressure[:, None, None],
-                )
-            )
-            allowed_deg_s = np.rad2deg(
-                np.asarray(
-                    allowed_bound[law](
-                        d_spacecraft, p_star, np.deg2rad(alpha_star)[None, :], alpha0, c0, pressure[:, None]
-                    )
-                )
-            )
-            many = len(cases) > 1
-            for i, altitude in enumerate(altitudes_km):
-                for j, a_star in enumerate(alpha_star):
-                    for k, rate in enumerate(rates_deg_s):
-                        symbol = "σ" if law == "rayleigh" else "α̇0max"
-                        label = f"{altitude:g} km, α* = {a_star:g}°, {symbol} = {rate:g}°/s"
-                        rows.append(
-                            dict(
-                                label=f"{case.label}, {label}" if many else label,
-                                case=case.label,
-                                altitude_km=float(altitude),
-                                alpha_star_deg=float(a_star),
-                                p_star=p_star,
-                                alpha0_deg=section.alpha0_deg,
-                                law=law,
-                                rate_deg_s=float(rate),
-                                dynamic_pressure_Pa=float(pressure[i]),
-                                d_required_m_per_kg=float(required[i, j, k]),
-                                d_spacecraft_m_per_kg=d_spacecraft,
-                                meets_requirement=bool(d_spacecraft >= required[i, j, k]),
-                                allowed_rate_deg_s=float(allowed_deg_s[i, j]),
-                            )
-                        )
-            spacecraft_rows.append(
-                dict(
-                    case=case.label,
-                    d_m_per_kg=d_spacecraft,
-                    cp_offset_m=box["cp_offset_m"],
-                    transverse_inertia_kg_m2=box["transverse_inertia_kg_m2"],
-                    drag_coefficient=c0,
-                )
-            )
-            cp_offsets = grid_values(section.nomogram.cp_offset_m)
-            for inertia in section.nomogram.transverse_inertia_kg_m2:
-                d_values = np.asarray(design.design_parameter(cp_offsets, box["length_m"], box["width_m"], inertia))
-                for cp_offset, d_value in zip(cp_offsets, d_values, strict=True):
-                    nomogram.append((case.label, float(cp_offset), float(inertia), float(d_value)))
-            if section.report_altitude_km is not None:
-                report_pressure = circular_flow(study.environment.atmosphere, [section.report_altitude_km])[
-                    "dynamic_pressure_Pa"
-                ][0]
-                report = np.rad2deg(
-                    np.asarray(
-                        allowed_bound[law](d_spacecraft, p_star, np.deg2rad(alpha_star), alpha0, c0, report_pressure)
-                    )
-                )
-                for a_star, value in zip(alpha_star, np.atleast_1d(report), strict=True):
-                    tolerated.append(
-                        {
-                            "case": case.label,
-                            "altitude_km": section.report_altitude_km,
-                            "alpha_star_deg": float(a_star),
-                            "p_star": p_star,
-                            "law": law,
-                            allowed_key: float(value),
-                        }
-                    )
-        summary_cases = []
-        for row in rows:
-            rate_key, allowed_key, _ = _LAW_KEYS[row["law"]]
-            entry = {
-                key: row[key] for key in ("label", "altitude_km", "alpha_star_deg", "p_star", "d_required_m_per_kg")
-            }
-            entry["sigma_allowed_deg_s"] = row["allowed_rate_deg_s"] if row["law"] == "rayleigh" else None
-            if row["law"] == "uniform":
-                entry["max_allowed_deg_s"] = row["allowed_rate_deg_s"]
-            entry.update(
-                case=row["case"],
-                law=row["law"],
-                **{rate_key: row["rate_deg_s"]},
-                d_spacecraft_m_per_kg=row["d_spacecraft_m_per_kg"],
-                meets_requirement=row["meets_requirement"],
-            )
-            summary_cases.append(entry)
-        table = {key: np.asarray([row[key] for row in rows]) for key in rows[0]}
-        for key in ("label", "case", "law"):
-            table[key] = np.asarray(table[key], dtype=object)
-        nomogram_table = dict(
-            case=np.asarray([row[0] for row in nomogram], dtype=object),
-            cp_offset_m=np.asarray([row[1] for row in nomogram]),
-            transverse_inertia_kg_m2=np.asarray([row[2] for row in nomogram]),
-            d_m_per_kg=np.asarray([row[3] for row in nomogram]),
-        )
-        summary = dict(cases=summary_cases, spacecraft=spacecraft_rows, tolerated=tolerated)
+            bounds = _evaluate(case.study)
+            rows += _bound_rows(case.label, case.study.design, bounds, many=len(cases) > 1)
+            spacecraft_rows.append(_spacecraft_entry(case.label, bounds.box))
+            nomogram += _nomogram_points(case.label, case.study.design.nomogram, bounds.box)
+            tolerated += _tolerated_entries(case.label, case.study, bounds)
+        table, nomogram_table = _bound_table(rows), _nomogram_table(nomogram)
         tables = {"design_bound.csv": table, "design_nomogram.csv": nomogram_table}
         if tolerated:
-            tables["design_tolerated.csv"] = dict(
-                case=np.asarray([row["case"] for row in tolerated], dtype=object),
-                altitude_km=np.asarray([row["altitude_km"] for row in tolerated], dtype=float),
-                alpha_star_deg=np.asarray([row["alpha_star_deg"] for row in tolerated], dtype=float),
-                p_star=np.asarray([row["p_star"] for row in tolerated], dtype=float),
-                law=np.asarray([row["law"] for row in tolerated], dtype=object),
-                allowed_rate_deg_s=np.asarray(
-                    [row.get("sigma_allowed_deg_s", row.get("max_allowed_deg_s")) for row in tolerated], dtype=float
-                ),
-            )
+            tables["design_tolerated.csv"] = _tolerated_table(tolerated)
+        summary = dict(cases=[_summary_entry(row) for row in rows], spacecraft=spacecraft_rows, tolerated=tolerated)
         return KindOutputs(
             summary=summary,
             tables=tables,
@@ -345,3 +227,177 @@ class DesignBoundKind(StudyKind):
         from aerostab.plotting.design_bound import plot_design_nomogram
 
         return [plot_design_nomogram(results_dir)]
+
+
+class _Bounds(NamedTuple):
+    """One case evaluated: the spacecraft's box, the grid, and bounds (22)/(23) and their inverses on it."""
+
+    box: dict
+    law: str
+    rates_deg_s: np.ndarray
+    altitudes_km: np.ndarray
+    alpha_star_deg: np.ndarray
+    pressure_Pa: np.ndarray
+    required: np.ndarray  # [altitude, α*, rate]
+    allowed_deg_s: np.ndarray  # [altitude, α*]
+
+
+def _evaluate(study) -> _Bounds:
+    """The required d on the case's grid of altitude × α* × rate, and the rate its spacecraft tolerates."""
+    from aerostab.study.build import box_parameters, circular_flow
+
+    required_bound, allowed_bound = _bounds()
+    section = study.design
+    box = box_parameters(study.spacecraft)
+    law = section.rates.law
+    rates_deg_s = np.asarray(getattr(section.rates, _LAW_KEYS[law][0]), dtype=float)
+    altitudes_km = grid_values(section.altitude_km)
+    alpha_star = np.asarray(section.alpha_star_deg, dtype=float)
+    pressure = circular_flow(study.environment.atmosphere, altitudes_km)["dynamic_pressure_Pa"]
+    c0, d_spacecraft = box["drag_coefficient"], box["design_parameter_m_per_kg"]
+    p_star, alpha0 = section.p_star, math.radians(section.alpha0_deg)
+    required = np.asarray(
+        required_bound[law](
+            np.deg2rad(rates_deg_s)[None, None, :],
+            p_star,
+            np.deg2rad(alpha_star)[None, :, None],
+            alpha0,
+            c0,
+            pressure[:, None, None],
+        )
+    )
+    allowed = allowed_bound[law](d_spacecraft, p_star, np.deg2rad(alpha_star)[None, :], alpha0, c0, pressure[:, None])
+    return _Bounds(box, law, rates_deg_s, altitudes_km, alpha_star, pressure, required, np.rad2deg(np.asarray(allowed)))
+
+
+def _bound_rows(label: str, section, bounds: _Bounds, many: bool) -> list[dict]:
+    """The rows of design_bound.csv of one case: one per altitude × α* × rate."""
+    d_spacecraft = bounds.box["design_parameter_m_per_kg"]
+    symbol = _LAW_KEYS[bounds.law][2]
+    rows = []
+    for i, altitude in enumerate(bounds.altitudes_km):
+        for j, a_star in enumerate(bounds.alpha_star_deg):
+            for k, rate in enumerate(bounds.rates_deg_s):
+                name = f"{altitude:g} km, α* = {a_star:g}°, {symbol} = {rate:g}°/s"
+                rows.append(
+                    dict(
+                        label=f"{label}, {name}" if many else name,
+                        case=label,
+                        altitude_km=float(altitude),
+                        alpha_star_deg=float(a_star),
+                        p_star=section.p_star,
+                        alpha0_deg=section.alpha0_deg,
+                        law=bounds.law,
+                        rate_deg_s=float(rate),
+                        dynamic_pressure_Pa=float(bounds.pressure_Pa[i]),
+                        d_required_m_per_kg=float(bounds.required[i, j, k]),
+                        d_spacecraft_m_per_kg=d_spacecraft,
+                        meets_requirement=bool(d_spacecraft >= bounds.required[i, j, k]),
+                        allowed_rate_deg_s=float(bounds.allowed_deg_s[i, j]),
+                    )
+                )
+    return rows
+
+
+def _spacecraft_entry(label: str, box: dict) -> dict:
+    return dict(
+        case=label,
+        d_m_per_kg=box["design_parameter_m_per_kg"],
+        cp_offset_m=box["cp_offset_m"],
+        transverse_inertia_kg_m2=box["transverse_inertia_kg_m2"],
+        drag_coefficient=box["drag_coefficient"],
+    )
+
+
+def _nomogram_points(label: str, nomogram, box: dict) -> list[tuple]:
+    """``(case, Δx, J_n, d)`` of the right-hand panel: d = Δx l b/J_n of the case's box."""
+    from aerostab.analytic import design
+
+    cp_offsets = grid_values(nomogram.cp_offset_m)
+    points = []
+    for inertia in nomogram.transverse_inertia_kg_m2:
+        d_values = np.asarray(design.design_parameter(cp_offsets, box["length_m"], box["width_m"], inertia))
+        for cp_offset, d_value in zip(cp_offsets, d_values, strict=True):
+            points.append((label, float(cp_offset), float(inertia), float(d_value)))
+    return points
+
+
+def _tolerated_entries(label: str, study, bounds: _Bounds) -> list[dict]:
+    """The largest rate the spacecraft tolerates at ``design.report_altitude_km``, per α* (none without it)."""
+    from aerostab.study.build import circular_flow
+
+    section = study.design
+    if section.report_altitude_km is None:
+        return []
+    _, allowed_bound = _bounds()
+    box, allowed_key = bounds.box, _LAW_KEYS[bounds.law][1]
+    pressure = circular_flow(study.environment.atmosphere, [section.report_altitude_km])["dynamic_pressure_Pa"][0]
+    report = np.rad2deg(
+        np.asarray(
+            allowed_bound[bounds.law](
+                box["design_parameter_m_per_kg"],
+                section.p_star,
+                np.deg2rad(bounds.alpha_star_deg),
+                math.radians(section.alpha0_deg),
+                box["drag_coefficient"],
+                pressure,
+            )
+        )
+    )
+    return [
+        {
+            "case": label,
+            "altitude_km": section.report_altitude_km,
+            "alpha_star_deg": float(a_star),
+            "p_star": section.p_star,
+            "law": bounds.law,
+            allowed_key: float(value),
+        }
+        for a_star, value in zip(bounds.alpha_star_deg, np.atleast_1d(report), strict=True)
+    ]
+
+
+def _summary_entry(row: dict) -> dict:
+    """A row of design_bound.csv as a summary entry (the tolerated rate under its law's key)."""
+    rate_key = _LAW_KEYS[row["law"]][0]
+    entry = {key: row[key] for key in ("label", "altitude_km", "alpha_star_deg", "p_star", "d_required_m_per_kg")}
+    entry["sigma_allowed_deg_s"] = row["allowed_rate_deg_s"] if row["law"] == "rayleigh" else None
+    if row["law"] == "uniform":
+        entry["max_allowed_deg_s"] = row["allowed_rate_deg_s"]
+    entry.update(
+        case=row["case"],
+        law=row["law"],
+        **{rate_key: row["rate_deg_s"]},
+        d_spacecraft_m_per_kg=row["d_spacecraft_m_per_kg"],
+        meets_requirement=row["meets_requirement"],
+    )
+    return entry
+
+
+def _bound_table(rows: list[dict]) -> dict[str, np.ndarray]:
+    table = {key: np.asarray([row[key] for row in rows]) for key in rows[0]}
+    for key in ("label", "case", "law"):
+        table[key] = np.asarray(table[key], dtype=object)
+    return table
+
+
+def _nomogram_table(points: list[tuple]) -> dict[str, np.ndarray]:
+    return dict(
+        case=np.asarray([point[0] for point in points], dtype=object),
+        cp_offset_m=np.asarray([point[1] for point in points]),
+        transverse_inertia_kg_m2=np.asarray([point[2] for point in points]),
+        d_m_per_kg=np.asarray([point[3] for point in points]),
+    )
+
+
+def _tolerated_table(tolerated: list[dict]) -> dict[str, np.ndarray]:
+    return dict(
+        case=np.asarray([row["case"] for row in tolerated], dtype=object),
+        altitude_km=np.asarray([row["altitude_km"] for row in tolerated], dtype=float),
+        alpha_star_deg=np.asarray([row["alpha_star_deg"] for row in tolerated], dtype=float),
+        p_star=np.asarray([row["p_star"] for row in tolerated], dtype=float),
+        law=np.asarray([row["law"] for row in tolerated], dtype=object),
+        allowed_rate_deg_s=np.asarray(
+            [row.get("sigma_allowed_deg_s", row.get("max_allowed_deg_s")) for row in tolerated], dtype=float
+        ),
+    )

@@ -223,106 +223,31 @@ class OrbitDecayKind(StudyKind):
         )
 
     def run(self, cases, context: RunContext) -> KindOutputs:
-        import jax.numpy as jnp
-
         from aerostab.study.build import build_atmosphere
 
-        integrate_decay, lifetime, decay_rate = _compiled()
         study = cases[0].study
         section = study.decay
         atmosphere = build_atmosphere(study.environment.atmosphere)
-        altitude0_m, end_m = section.altitude0_km * 1e3, section.end_altitude_km * 1e3
-        duration_s, step_s = section.duration_days * DAY_S, section.step_days * DAY_S
         rows, history = [], {"label": [], "t_days": [], "t_months": [], "altitude_km": []}
         for satellite in section.satellites:
-            parameters = satellite_parameters(satellite)
-            sigma = jnp.asarray(parameters["ballistic_coefficient_m2_kg"])
-            t_s, altitude_m = integrate_decay(
-                jnp.asarray(altitude0_m), sigma, atmosphere, float(duration_s), float(step_s), min_altitude_m=end_m
-            )
-            t_days, altitude_km = np.asarray(t_s) / DAY_S, np.asarray(altitude_m) / 1e3
-            keep = t_days <= section.duration_days * (1 + 1e-12)
-            t_days, altitude_km = t_days[keep], altitude_km[keep]
-            lifetime_days = float(lifetime(jnp.asarray(altitude0_m), sigma, atmosphere, jnp.asarray(end_m))) / DAY_S
-            fell = not np.isfinite(altitude_km[-1])
-            if fell and math.isfinite(lifetime_days):  # end the history on the exact re-entry point
-                inside = np.isfinite(altitude_km) & (t_days < lifetime_days)
-                t_days = np.concatenate([t_days[inside], [lifetime_days]])
-                altitude_km = np.concatenate([altitude_km[inside], [section.end_altitude_km]])
-            altitude_after = None if fell else float(altitude_km[-1])
-            if fell and math.isfinite(lifetime_days):
-                mean_rate = (section.altitude0_km - section.end_altitude_km) / lifetime_days
-            else:
-                mean_rate = (section.altitude0_km - float(altitude_km[-1])) / float(t_days[-1])
-            initial_rate = -float(decay_rate(jnp.asarray(altitude0_m), sigma, atmosphere)) * DAY_S / 1e3
-            rows.append(
-                dict(
-                    label=satellite.label,
-                    **parameters,
-                    lifetime_days=lifetime_days if math.isfinite(lifetime_days) else None,
-                    altitude_after_days=altitude_after,
-                    initial_decay_rate_km_day=initial_rate,
-                    mean_decay_rate_km_day=mean_rate,
-                    source=satellite.source,
-                )
-            )
+            row, t_days, altitude_km = _decay(satellite, section, atmosphere)
+            rows.append(row)
             history["label"].append(np.full(len(t_days), satellite.label, dtype=object))
             history["t_days"].append(t_days)
             history["t_months"].append(t_days / MONTH_DAYS)
             history["altitude_km"].append(altitude_km)
         reference = section.reference or section.satellites[-1].label
-        reference_row = next(row for row in rows if row["label"] == reference)
-        ratio = {
-            f"{row['label']} / {reference}": row["mean_decay_rate_km_day"] / reference_row["mean_decay_rate_km_day"]
-            for row in rows
-            if row["label"] != reference
-        }
-        initial_ratio = {
-            f"{row['label']} / {reference}": row["initial_decay_rate_km_day"]
-            / reference_row["initial_decay_rate_km_day"]
-            for row in rows
-            if row["label"] != reference
-        }
         summary = dict(
             satellites=rows,
-            decay_rate_ratio=ratio,
-            initial_decay_rate_ratio=initial_ratio,
+            decay_rate_ratio=_rate_ratios(rows, reference, "mean_decay_rate_km_day"),
+            initial_decay_rate_ratio=_rate_ratios(rows, reference, "initial_decay_rate_km_day"),
             decay_rate_reference=reference,
             altitude0_km=section.altitude0_km,
             duration_days=section.duration_days,
             end_altitude_km=section.end_altitude_km,
         )
         history_table = {key: np.concatenate(parts) for key, parts in history.items()}
-        satellites_table = {
-            "label": np.asarray([row["label"] for row in rows], dtype=object),
-            **{key: np.asarray([nan_if_none(row[key]) for row in rows], dtype=float) for key in ("mass_kg", "area_m2")},
-            "area_from": np.asarray([row["area_from"] for row in rows], dtype=object),
-            **{
-                key: np.asarray([nan_if_none(row[key]) for row in rows], dtype=float)
-                for key in (
-                    "drag_coefficient",
-                    "ballistic_coefficient_m2_kg",
-                    "lifetime_days",
-                    "altitude_after_days",
-                    "initial_decay_rate_km_day",
-                    "mean_decay_rate_km_day",
-                )
-            },
-        }
-        satellites_table["altitude_after_km"] = satellites_table.pop("altitude_after_days")
-        order = [
-            "label",
-            "mass_kg",
-            "area_m2",
-            "area_from",
-            "drag_coefficient",
-            "ballistic_coefficient_m2_kg",
-            "lifetime_days",
-            "altitude_after_km",
-            "initial_decay_rate_km_day",
-            "mean_decay_rate_km_day",
-        ]
-        satellites_table = {key: satellites_table[key] for key in order}
+        satellites_table = _satellites_table(rows)
         return KindOutputs(
             summary=summary,
             tables={"orbit_decay.csv": history_table, "orbit_decay_satellites.csv": satellites_table},
@@ -333,3 +258,72 @@ class OrbitDecayKind(StudyKind):
         from aerostab.plotting.orbit_decay import plot_orbit_decay
 
         return [plot_orbit_decay(results_dir)]
+
+
+def _decay(satellite, section, atmosphere) -> tuple[dict, np.ndarray, np.ndarray]:
+    """``(summary row, t_days, altitude_km)`` of one satellite: its history, lifetime and decay rates."""
+    import jax.numpy as jnp
+
+    integrate_decay, lifetime, decay_rate = _compiled()
+    altitude0_m, end_m = section.altitude0_km * 1e3, section.end_altitude_km * 1e3
+    duration_s, step_s = section.duration_days * DAY_S, section.step_days * DAY_S
+    parameters = satellite_parameters(satellite)
+    sigma = jnp.asarray(parameters["ballistic_coefficient_m2_kg"])
+    t_s, altitude_m = integrate_decay(
+        jnp.asarray(altitude0_m), sigma, atmosphere, float(duration_s), float(step_s), min_altitude_m=end_m
+    )
+    t_days, altitude_km = np.asarray(t_s) / DAY_S, np.asarray(altitude_m) / 1e3
+    keep = t_days <= section.duration_days * (1 + 1e-12)
+    t_days, altitude_km = t_days[keep], altitude_km[keep]
+    lifetime_days = float(lifetime(jnp.asarray(altitude0_m), sigma, atmosphere, jnp.asarray(end_m))) / DAY_S
+    fell = not np.isfinite(altitude_km[-1])
+    if fell and math.isfinite(lifetime_days):  # end the history on the exact re-entry point
+        inside = np.isfinite(altitude_km) & (t_days < lifetime_days)
+        t_days = np.concatenate([t_days[inside], [lifetime_days]])
+        altitude_km = np.concatenate([altitude_km[inside], [section.end_altitude_km]])
+    if fell and math.isfinite(lifetime_days):
+        mean_rate = (section.altitude0_km - section.end_altitude_km) / lifetime_days
+    else:
+        mean_rate = (section.altitude0_km - float(altitude_km[-1])) / float(t_days[-1])
+    row = dict(
+        label=satellite.label,
+        **parameters,
+        lifetime_days=lifetime_days if math.isfinite(lifetime_days) else None,
+        altitude_after_days=None if fell else float(altitude_km[-1]),
+        initial_decay_rate_km_day=-float(decay_rate(jnp.asarray(altitude0_m), sigma, atmosphere)) * DAY_S / 1e3,
+        mean_decay_rate_km_day=mean_rate,
+        source=satellite.source,
+    )
+    return row, t_days, altitude_km
+
+
+def _rate_ratios(rows: list[dict], reference: str, key: str) -> dict[str, float]:
+    """``{"<label> / <reference>": rate / reference's rate}`` for the rate ``key`` of every other satellite."""
+    reference_rate = next(row for row in rows if row["label"] == reference)[key]
+    return {f"{row['label']} / {reference}": row[key] / reference_rate for row in rows if row["label"] != reference}
+
+
+#: Columns of orbit_decay_satellites.csv after the label (`altitude_after_km`: the summary's `altitude_after_days`).
+_SATELLITE_COLUMNS = (
+    "mass_kg",
+    "area_m2",
+    "area_from",
+    "drag_coefficient",
+    "ballistic_coefficient_m2_kg",
+    "lifetime_days",
+    "altitude_after_km",
+    "initial_decay_rate_km_day",
+    "mean_decay_rate_km_day",
+)
+
+
+def _satellites_table(rows: list[dict]) -> dict[str, np.ndarray]:
+    """orbit_decay_satellites.csv: one row per satellite, numbers as floats (NaN for null)."""
+    table = {"label": np.asarray([row["label"] for row in rows], dtype=object)}
+    for column in _SATELLITE_COLUMNS:
+        values = [row["altitude_after_days" if column == "altitude_after_km" else column] for row in rows]
+        if column == "area_from":
+            table[column] = np.asarray(values, dtype=object)
+        else:
+            table[column] = np.asarray([nan_if_none(value) for value in values], dtype=float)
+    return table
