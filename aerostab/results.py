@@ -159,6 +159,7 @@ def git_state(package_dir=None) -> dict | None:
 
 
 def _version(distribution: str) -> str | None:
+    """The installed version of ``distribution``, from its metadata (None if it is not installed)."""
     try:
         return importlib.metadata.version(distribution)
     except importlib.metadata.PackageNotFoundError:
@@ -178,14 +179,12 @@ def provenance(
     """Everything needed to say how a result was made (``extra`` is merged in last)."""
     import jax
 
-    import aerostab
-
     try:
         devices = [str(device) for device in jax.devices()]
     except RuntimeError as error:  # pragma: no cover - no backend at all
         devices = [f"unavailable: {error}"]
     record = {
-        "aerostab_version": aerostab.__version__,
+        "aerostab_version": _version("aerostab"),
         "git": git_state(),
         "python": sys.version.split()[0],
         "python_implementation": platform.python_implementation(),

@@ -239,18 +239,30 @@ RK4_TABLEAU = _Tableau(
 )
 
 
-def _tsit5_tableau() -> _Tableau:
-    """Tsitouras 5(4) (order 5, 6 stages for the solution), coefficients as diffrax ships them."""
-    from diffrax._solver.tsit5 import _tsit5_tableau as tableau
+#: Tsitouras 5(4), order 5: the 6 stages of the solution (not the 7th, FSAL stage of the error
+#: estimate). Ch. Tsitouras, "Runge–Kutta pairs of order 5(4) satisfying only the first column
+#: simplifying assumption", Computers & Mathematics with Applications 62 (2011) 770–775. Each value
+#: is the float64 nearest the pair's coefficient, written as the shortest decimal that reads back to
+#: it; tests/unit/test_tsit5_tableau.py checks them bit for bit against diffrax's ``Tsit5``.
+TSIT5_TABLEAU = _Tableau(
+    c=(0.0, 0.161, 0.327, 0.9, 0.9800255409045097, 1.0),
+    a=_padded(
+        (
+            (),
+            (0.161,),
+            (-0.008480655492356989, 0.335480655492357),
+            (2.8971530571054935, -6.359448489975075, 4.3622954328695815),
+            (5.325864828439257, -11.748883564062828, 7.4955393428898365, -0.09249506636175525),
+            (5.86145544294642, -12.92096931784711, 8.159367898576159, -0.071584973281401, -0.028269050394068383),
+        ),
+        6,
+    ),
+    b=(0.09646076681806523, 0.01, 0.4798896504144996, 1.379008574103742, -3.290069515436081, 2.324710524099774),
+    order=5,
+)
 
-    stages = 6
-    a = _padded(((),) + tuple(tuple(float(x) for x in row) for row in tableau.a_lower[: stages - 1]), stages)
-    c = (0.0,) + tuple(float(x) for x in tableau.c[: stages - 1])
-    b = tuple(float(x) for x in tableau.b_sol[:stages])
-    return _Tableau(c=c, a=a, b=b, order=5)
 
-
-_TABLEAUS = {"rk4": RK4_TABLEAU, "tsit5": _tsit5_tableau()}
+_TABLEAUS = {"rk4": RK4_TABLEAU, "tsit5": TSIT5_TABLEAU}
 
 
 def rk_step(tableau: _Tableau, model, t, y, dt, face_signs, k1):
