@@ -10,6 +10,7 @@ from aerostab.study.errors import (
     join_issue,
 )
 from aerostab.study.merging import deep_merge, expand_dotted, flatten_sweep, nest
+from aerostab.study.schema import unit_of_key
 
 #: Top-level keys that a case or a sweep may not change.
 FIXED_KEYS = ("name", "kind", "description", "cases", "sweep")
@@ -35,6 +36,71 @@ class CaseSpec:
 def format_label_value(value) -> str:
     text = format_value(value, limit=60)
     return text[1:-1] if isinstance(value, str) else text
+
+
+#: Names of the commonly swept keys in a sweep's automatic case labels (the paper's symbols where
+#: it has one); the unit comes from the key's suffix (:func:`aerostab.study.schema.unit_of_key`).
+#: A key not listed is named by itself.
+SWEEP_NAMES = {
+    "orbit.altitude_km": "H",
+    "orbit.inclination_deg": "i",
+    "orbit.raan_deg": "Ω",
+    "spacecraft.cp_offset_m": "Δx",
+    "spacecraft.mass_kg": "m",
+    "spacecraft.drag_coefficient": "c0",
+    "environment.atmosphere": "atmosphere",
+    "environment.magnetic_field": "field model",
+    "initial.alpha0_deg": "α0",
+    "initial.rates.three_sigma_deg_s.x": "3σ_ωx",
+    "initial.rates.three_sigma_deg_s.y": "3σ_ωy",
+    "initial.rates.three_sigma_deg_s.z": "3σ_ωz",
+    "initial.rates.sigma_deg_s": "σ",
+    "initial.rates.max_deg_s": "α̇0max",
+    "initial.rates.roll_deg_s": "ω_x",
+    "initial.rates.deg_s.x": "ω_x0",
+    "initial.rates.deg_s.y": "ω_y0",
+    "initial.rates.deg_s.z": "ω_z0",
+    "initial.rates.magnitude_deg_s": "ω0",
+    "simulation.horizon_s": "horizon",
+    "simulation.step_s": "step",
+    "montecarlo.realisations": "n",
+    "montecarlo.seed": "seed",
+    "analytic.alpha_star_deg": "α*",
+    "analytic.tumbling_threshold_deg": "tumbling threshold",
+    "design.alpha_star_deg": "α*",
+    "design.p_star": "p*",
+    "design.alpha0_deg": "α0",
+    "design.requirement.alpha_star_deg": "α*",
+    "design.requirement.p_star": "p*",
+    "design.requirement.horizon_s": "horizon",
+    "control.bdot.dt_measure_s": "Δm",
+    "control.bdot.dt_control_s": "Δctr",
+    "control.bdot.dt_compute_s": "Δcomp",
+    "control.bdot.dt_delay_s": "Δdelay",
+    "control.bdot.gain": "B-dot gain",
+    "control.bdot.max_current_A": "I_max",
+    "detumbling.rate_threshold_deg_s": "rate threshold",
+    "critical.reference_roll_rate_deg_s": "ω_x",
+    "decay.duration_days": "duration",
+    "decay.altitude0_km": "H0",
+}
+
+
+def sweep_label_part(key: str, value) -> str:
+    """One key's part of a sweep's automatic case label: ``3σ_ωx = 0.5 °/s``, ``α* = 20°``, ``H = 380 km``.
+
+    The name from :data:`SWEEP_NAMES` (the key itself where it has none), the value as in
+    :func:`format_label_value`, and for a number the unit of the key's suffix (``°`` written close).
+    """
+    text = f"{SWEEP_NAMES.get(key, key)} = {format_label_value(value)}"
+    unit = unit_of_key(key)
+    if unit and isinstance(value, int | float) and not isinstance(value, bool):
+        text += unit if unit == "°" else f" {unit}"
+    return text
+
+
+def _raw_label(keys, combination) -> str:
+    return ", ".join(f"{key}={format_label_value(value)}" for key, value in zip(keys, combination, strict=True))
 
 
 def _too_many_cases(where: str, how: str, count: int) -> str:
@@ -119,14 +185,19 @@ def expand_cases(cases=_ABSENT, sweep=_ABSENT) -> tuple[list[CaseSpec], list[str
                 issues.append(_too_many_cases("sweep", how, count * n_cases))
                 good = False
             if good:
-                for combination in itertools.product(*(flat[key] for key in keys)):
-                    label = ", ".join(
-                        f"{key}={format_label_value(value)}" for key, value in zip(keys, combination, strict=True)
-                    )
+                combinations = list(itertools.product(*(flat[key] for key in keys)))
+                # the parts come in the keys' order, so the labels differ wherever the values' texts do
+                labels = [
+                    ", ".join(sweep_label_part(key, value) for key, value in zip(keys, combination, strict=True))
+                    for combination in combinations
+                ]
+                raw = [_raw_label(keys, combination) for combination in combinations]
+                for combination, label, where in zip(combinations, labels, raw, strict=True):
                     overrides: dict = {}
                     for key, value in zip(keys, combination, strict=True):
                         overrides = deep_merge(overrides, nest(key, value))
-                    sweep_specs.append(CaseSpec(label, f"sweep ({label})", overrides))
+                    # messages name the keys as written (``sweep (orbit.altitude_km=1300)``): what to fix
+                    sweep_specs.append(CaseSpec(label, f"sweep ({where})", overrides))
     if not case_specs:
         return sweep_specs, issues
     if not sweep_specs:
@@ -135,7 +206,8 @@ def expand_cases(cases=_ABSENT, sweep=_ABSENT) -> tuple[list[CaseSpec], list[str
     for case in case_specs:
         for swept in sweep_specs:
             label = f"{case.label}, {swept.label}"
+            where = f"{case.label}, {swept.origin.removeprefix('sweep (').removesuffix(')')}"
             combined.append(
-                CaseSpec(label, f"{case.origin.split(' ')[0]} ({label})", deep_merge(case.overrides, swept.overrides))
+                CaseSpec(label, f"{case.origin.split(' ')[0]} ({where})", deep_merge(case.overrides, swept.overrides))
             )
     return combined, issues

@@ -199,5 +199,5 @@ def test_an_interrupted_study_resumes_from_its_finished_cases(tmp_path, monkeypa
 
     monkeypatch.setattr(design_run, "run_design_case", counted)
     resumed = aerostab.run_study(study, out=tmp_path / "out", resume=True)
-    assert calls == ["design.requirement.alpha_star_deg=25"]  # the first case came from its checkpoint
+    assert calls == ["α* = 25°"]  # the first case came from its checkpoint
     assert [case["requirement"]["alpha_star_deg"] for case in resumed.summary["cases"]] == [20.0, 25.0]

@@ -21,15 +21,15 @@ def test_sweep_is_a_cartesian_product(base_study):
     base_study["sweep"] = {"initial.rates.deg_s.x": [0.5, 1.5], "orbit": {"altitude_km": [300, 350, 400]}}
     study = load_study(base_study)
     assert len(study.cases) == 6
-    assert study.cases[0].label == "initial.rates.deg_s.x=0.5, orbit.altitude_km=300"
-    assert study.cases[-1].label == "initial.rates.deg_s.x=1.5, orbit.altitude_km=400"
+    assert study.cases[0].label == "ω_x0 = 0.5 °/s, H = 300 km"
+    assert study.cases[-1].label == "ω_x0 = 1.5 °/s, H = 400 km"
     pairs = {(c.study.initial.rates.deg_s.x, c.study.orbit.altitude_km) for c in study.cases}
     assert pairs == {(x, h) for x in (0.5, 1.5) for h in (300.0, 350.0, 400.0)}
 
 
 def test_single_key_sweep_label(base_study):
     base_study["sweep"] = {"initial.rates.deg_s.x": [0.5]}
-    assert load_study(base_study).cases[0].label == "initial.rates.deg_s.x=0.5"
+    assert load_study(base_study).cases[0].label == "ω_x0 = 0.5 °/s"
 
 
 def test_cases_times_sweep(base_study):
@@ -37,10 +37,10 @@ def test_cases_times_sweep(base_study):
     base_study["sweep"] = {"initial.alpha0_deg": [5, 10]}
     study = load_study(base_study)
     assert [c.label for c in study.cases] == [
-        "qb50, initial.alpha0_deg=5",
-        "qb50, initial.alpha0_deg=10",
-        "218d, initial.alpha0_deg=5",
-        "218d, initial.alpha0_deg=10",
+        "qb50, α0 = 5°",
+        "qb50, α0 = 10°",
+        "218d, α0 = 5°",
+        "218d, α0 = 10°",
     ]
     assert study.cases[3].study.spacecraft.inertia_kg_m2 == [0.005, 0.025, 0.025]
     assert study.cases[3].study.initial.alpha0_deg == 10.0
@@ -57,7 +57,7 @@ def test_resolved_mapping_reloads_to_the_same_cases(base_study):
     assert [c.label for c in again.cases] == [c.label for c in study.cases]
     for first, second in zip(study.cases, again.cases, strict=True):
         assert first.study == second.study
-    assert study.resolved_mapping()["cases"][0] == {"label": "a, orbit.altitude_km=300"}
+    assert study.resolved_mapping()["cases"][0] == {"label": "a, H = 300 km"}
 
 
 def test_case_error_is_prefixed_and_shared_errors_reported_once(base_study):
