@@ -7,6 +7,7 @@ import yaml
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from aerostab.plotting.names import atmosphere_name, readable_label, spacecraft_name
 from aerostab.results import read_table
 
 #: relation → (legend, style). The two relations of eq. (19) share one curve.
@@ -16,11 +17,6 @@ _STYLES = {
     "omega=2lambda": ("ω = 2λ (direct), eq. (20)", dict(color="tab:green", lw=1.8, ls="-")),
     "omega=4lambda": ("ω = 4λ (direct), eq. (21)", dict(color="tab:red", lw=1.8, ls="-")),
 }
-
-
-def _spacecraft_name(study: dict) -> str:
-    spacecraft = study.get("spacecraft") or {}
-    return spacecraft.get("preset") or "the study's spacecraft"
 
 
 def plot_critical_rates(results_dir, file_name: str = "critical_rates.png") -> Path:
@@ -43,7 +39,7 @@ def plot_critical_rates(results_dir, file_name: str = "critical_rates.png") -> P
             style = dict(style)
             if case_index > 0:
                 style["ls"] = line_styles[case_index % len(line_styles)]
-            legend = text if label is None else f"{label}: {text}"
+            legend = text if label is None else f"{readable_label(study, label)}: {text}"
             axis.plot(table["altitude_km"][mask], table["omega_xkr_deg_s"][mask], label=legend, **style)
     reference = (study.get("critical") or {}).get("reference_roll_rate_deg_s")
     if reference is not None:
@@ -65,10 +61,8 @@ def plot_critical_rates(results_dir, file_name: str = "critical_rates.png") -> P
     axis.set_ylim(bottom=0.0)
     axis.grid(True, lw=0.4, alpha=0.6)
     axis.legend(fontsize="small")
-    name = _spacecraft_name(study) if labels == [None] else "several spacecraft"
-    atmosphere = (study.get("environment") or {}).get("atmosphere")
-    atmosphere = atmosphere if isinstance(atmosphere, str) else "exponential atmosphere"
-    axis.set_title(f"Critical roll rates of the resonances (17), {name}, {atmosphere}")
+    name = spacecraft_name(study) if labels == [None] else "several spacecraft"
+    axis.set_title(f"Critical roll rates of the resonances (17), {name}, {atmosphere_name(study)}")
     path = results_dir / file_name
     figure.savefig(path, dpi=110)
     return path

@@ -7,6 +7,7 @@ import yaml
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from aerostab.plotting.names import atmosphere_name
 from aerostab.results import read_table
 
 _STYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)))
@@ -50,9 +51,7 @@ def plot_orbit_decay(results_dir, file_name: str = "orbit_decay.png") -> Path:
     axis.set_xlim(0.0, section["duration_days"] / (365.2425 / 12.0))
     axis.grid(True, lw=0.4, alpha=0.6)
     figure.legend(loc="outside lower center", fontsize="small", frameon=False)
-    atmosphere = (study.get("environment") or {}).get("atmosphere")
-    atmosphere = atmosphere if isinstance(atmosphere, str) else "exponential atmosphere"
-    axis.set_title(f"Orbit decay from {section['altitude0_km']:g} km ({atmosphere}, σ_x = c0·A/m)")
+    axis.set_title(f"Orbit decay from {section['altitude0_km']:g} km ({atmosphere_name(study)}, σ_x = c0·A/m)")
     path = results_dir / file_name
     figure.savefig(path, dpi=110)
     return path

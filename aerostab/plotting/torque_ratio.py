@@ -7,6 +7,7 @@ import yaml
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from aerostab.plotting.names import SPACECRAFT_NAMES, atmosphere_name
 from aerostab.results import read_table
 
 _SCALE_COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:brown")
@@ -22,7 +23,7 @@ def _power_text(value: float) -> str:
 
 def _scale_text(scale: float, spacecraft: str) -> str:
     if scale == 1.0:
-        return f"3U ({spacecraft})" if spacecraft != "custom" else "base satellite"
+        return f"3U ({SPACECRAFT_NAMES.get(spacecraft, spacecraft)})" if spacecraft != "custom" else "base satellite"
     return f"{scale:g}× larger (mass ×{_power_text(scale**3)}, inertia ×{_power_text(scale**5)})"
 
 
@@ -100,9 +101,7 @@ def plot_torque_ratio(results_dir, file_name: str = "torque_ratio.png") -> Path:
     axis.set_ylabel("relative static stability margin Δx̄ = Δx / l [-]")
     axis.grid(True, which="both", lw=0.4, alpha=0.5)
     axis.legend(fontsize="x-small", loc="lower right")
-    atmosphere = (study.get("environment") or {}).get("atmosphere")
-    atmosphere = atmosphere if isinstance(atmosphere, str) else "exponential atmosphere"
-    axis.set_title(f"Largest aerodynamic vs largest gravity-gradient moment ({atmosphere})")
+    axis.set_title(f"Largest aerodynamic vs largest gravity-gradient moment ({atmosphere_name(study)})")
     path = results_dir / file_name
     figure.savefig(path, dpi=110)
     return path
