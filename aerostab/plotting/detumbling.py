@@ -7,7 +7,18 @@ import numpy as np
 import yaml
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
+from aerostab.plotting.names import (
+    case_value,
+    orbital_period_s,
+    orbits_text,
+    rates_text,
+    readable_label,
+    spacecraft_name,
+)
 from aerostab.results import read_table
 
 #: Lowest rate drawn on the logarithmic axes [°/s].
@@ -22,6 +33,58 @@ def _color(index: int, count: int):
     from matplotlib import colormaps
 
     return colormaps["tab20"](index % 20)
+
+
+#: The paper's wrong cyclogram: with (Δm, Δctr) = (3 s, 5 s) the satellite spins up from 40 and
+#: 50 °/s to 72 and 78 °/s in three orbits (docs/models.md#magnetic-control). Drawn as labelled
+#: marks on a case with that cyclogram, that initial rate and a horizon within 10 % of three orbits.
+PAPER_SPIN_UP_DEG_S = {(3.0, 5.0): {40.0: 72.0, 50.0: 78.0}}
+PAPER_SPIN_UP_ORBITS = 3.0
+
+#: Rates spanning fewer decades than this are drawn on a linear axis (readable to a few °/s).
+LINEAR_RATE_DECADES = 2.0
+
+
+def _rate_axis(axis, log: bool) -> None:
+    """|ω| axis: logarithmic with ticks 1, 2, 5 × 10^k written as numbers, or linear from 0."""
+    if log:
+        axis.set_yscale("log")
+        axis.yaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+        axis.yaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+        axis.yaxis.set_minor_formatter(NullFormatter())
+    else:  # the caller sets the lower limit 0 once everything is drawn (a limit stops the autoscaling)
+        axis.yaxis.set_major_locator(MaxNLocator(nbins=10, steps=[1, 2, 5, 10]))
+
+
+def _spans_decades(series_list, columns) -> bool:
+    """Whether the rates drawn span at least :data:`LINEAR_RATE_DECADES` decades."""
+    values = np.concatenate([np.ravel(part[c]) for part in series_list for c in columns if c in part] or [[1.0]])
+    values = values[np.isfinite(values) & (values > 0)]
+    return values.size > 0 and np.log10(values.max() / max(values.min(), RATE_FLOOR_DEG_S)) >= LINEAR_RATE_DECADES
+
+
+def _paper_marks(axis, study, cases, members, labels, pair_of, omega0, t_end) -> None:
+    """The paper's spin-up rates (:data:`PAPER_SPIN_UP_DEG_S`) as labelled marks over the last part of the run."""
+    drawn = set()
+    for index in members:
+        rate = PAPER_SPIN_UP_DEG_S.get(pair_of[index], {}).get(float(omega0[index]))
+        horizon = case_value(study, labels[index], "simulation.horizon_s")
+        period = orbital_period_s(study, labels[index])
+        if rate is None or horizon is None or rate in drawn:
+            continue
+        if not abs(float(horizon) / period - PAPER_SPIN_UP_ORBITS) <= 0.1 * PAPER_SPIN_UP_ORBITS:
+            continue
+        drawn.add(rate)
+        measure, control = pair_of[index]
+        axis.plot([0.55 * t_end, t_end], [rate, rate], color="0.15", lw=1.6, ls=(0, (6, 2)))
+        axis.annotate(
+            f"paper: {rate:g} °/s after {PAPER_SPIN_UP_ORBITS:g} orbits ({measure:g} s, {control:g} s)",
+            (0.55 * t_end, rate),
+            xytext=(0, 3),
+            textcoords="offset points",
+            va="bottom",
+            fontsize="small",
+        )
 
 
 def _study(results_dir: Path) -> dict:
@@ -73,14 +136,18 @@ def _draw_rate(axis, series, label, color, many_realisations: bool, text: str):
         axis.plot(t, np.maximum(series["rate_deg_s"], RATE_FLOOR_DEG_S), color=color, lw=1.1, label=text)
 
 
-def _short_label(cases, index: int) -> str:
-    """The case's label, or (for the long labels of a sweep) its initial rate and cyclogram."""
-    label = str(cases["label"][index])
+def _short_label(cases, index: int, study: dict, label: str | None = None) -> str:
+    """The case's label for a legend; for the one case of a study without cases (labelled with the
+    study's name) its tip-off and cyclogram; for the long labels of a sweep its initial rate and cyclogram."""
+    label = str(cases["label"][index]) if label is None else label
+    cyclogram = f"Δm = {cases['dt_measure_s'][index]:g} s, Δctr = {cases['dt_control_s'][index]:g} s"
+    if label == study.get("name") and not study.get("cases"):
+        tip_off = rates_text(study)
+        return (f"{tip_off}, " if tip_off else "") + cyclogram
     if len(label) <= 40:
-        return label
-    text = f"Δm = {cases['dt_measure_s'][index]:g} s, Δctr = {cases['dt_control_s'][index]:g} s"
+        return readable_label(study, label)
     omega0 = cases["omega0_deg_s"][index]
-    return (f"ω0 = {omega0:g} °/s, " if np.isfinite(omega0) else "") + text
+    return (f"ω0 = {omega0:g} °/s, " if np.isfinite(omega0) else "") + cyclogram
 
 
 def _status(cases, index: int) -> str:
@@ -137,6 +204,8 @@ def plot_detumbling_rate(results_dir, file_name: str = "detumbling_rate.png") ->
     FigureCanvasAgg(figure)
     axes = np.atleast_1d(figure.subplots(rows, columns, sharex=True, sharey=True, squeeze=False)).ravel()
     many = np.atleast_1d(cases["realisations"]) > 1
+    log = _spans_decades(series, ("rate_deg_s", "rate_q05_deg_s", "rate_q95_deg_s"))
+    t_end = max((float(np.max(part["t_s"])) for part in series if part["t_s"].size), default=1.0)
     for panel_index, rate in enumerate(panels):
         axis = axes[panel_index]
         members = [i for i in range(len(labels)) if rate is None or omega0[i] == rate]
@@ -148,18 +217,37 @@ def plot_detumbling_rate(results_dir, file_name: str = "detumbling_rate.png") ->
                 text = f"Δm = {pair[0]:g} s, Δctr = {pair[1]:g} s" if panel_index == 0 else None
             else:
                 color = _color(count, len(members))
-                text = f"{_short_label(cases, index)}: {_status(cases, index)}"
+                text = f"{_short_label(cases, index, study)}: {_status(cases, index)}"
             _draw_rate(axis, part, labels[index], color, bool(many[index]), text)
             _mark_outcome(axis, part, cases, index, color, threshold)
+            if bool(cases["spun_up"][index]) and len(members) <= 4 and part["t_s"].size:
+                final = float(part["rate_deg_s"][-1])
+                axis.annotate(
+                    f"{final:.1f} °/s",
+                    (float(part["t_s"][-1]), final),
+                    xytext=(-6, -6),
+                    textcoords="offset points",
+                    ha="right",
+                    va="top",
+                    fontsize="small",
+                    color=color,
+                )
         if threshold is not None:
             label = f"threshold {threshold:g} °/s" if panel_index == 0 or not by_pair else None
             axis.axhline(threshold, color="black", lw=0.8, ls="--", label=label)
-        axis.set_yscale("log")
+        _paper_marks(axis, study, cases, members, labels, pair_of, omega0, t_end)
+        _rate_axis(axis, log)
         axis.grid(True, which="both", lw=0.3, alpha=0.6)
         if rate is not None:
             axis.set_title(f"ω0 = {rate:g} °/s", fontsize="medium")
-        if panel_index == 0 or not by_pair:
+        if by_pair and len(pairs) > 4:
+            pass  # one legend below the panels, drawn after them
+        elif panel_index == 0 or not by_pair:
             axis.legend(fontsize="x-small" if len(members) > 6 else "small", loc="best")
+    if by_pair and len(pairs) > 4:
+        figure.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=5, fontsize="small")
+    if not log:
+        axes[0].set_ylim(0.0, 1.06 * axes[0].get_ylim()[1])  # shared: all panels; room for the marks' labels
     for axis in axes[len(panels) :]:
         axis.set_visible(False)
     for axis in axes[(rows - 1) * columns :]:
@@ -171,7 +259,9 @@ def plot_detumbling_rate(results_dir, file_name: str = "detumbling_rate.png") ->
         notes.append("median and 5-95 % band over the realisations")
     if panels[0] is not None:
         notes.append("|: settled below the threshold, x: spun up")
-    title = "Angular rate during magnetic detumbling" + ("\n(" + "; ".join(notes) + ")" if notes else "")
+    altitude = case_value(study, None, "orbit.altitude_km")
+    where = f": {spacecraft_name(study)}" + (f", H = {altitude:g} km" if altitude is not None else "")
+    title = f"Angular rate during magnetic detumbling{where}" + ("\n(" + "; ".join(notes) + ")" if notes else "")
     figure.suptitle(title, fontsize="medium")
     path = results_dir / file_name
     figure.savefig(path, dpi=110)
@@ -245,7 +335,7 @@ def plot_damping_table(results_dir, file_name: str = "damping_table.png") -> Pat
 def plot_damping_time_distribution(results_dir, file_name: str = "damping_time_distribution.png") -> Path | None:
     """Empirical CDF of the damping time per case from ``samples.npz`` (None unless a case has several realisations)."""
     results_dir = Path(results_dir)
-    cases = read_table(results_dir / "detumbling_cases.csv")
+    cases = read_table(results_dir / "detumbling_cases.csv", text_columns=("label",))
     if not np.any(np.atleast_1d(cases["realisations"]) > 1):
         return None
     with np.load(results_dir / "samples.npz") as saved:
@@ -266,16 +356,17 @@ def plot_damping_time_distribution(results_dir, file_name: str = "damping_time_d
         x = np.concatenate([[0.0], damped, [horizon if np.isfinite(horizon) else damped[-1] if damped.size else 0]])
         y = np.concatenate([[0.0], cdf, [cdf[-1] if cdf.size else 0.0]])
         median = np.quantile(np.where(np.isnan(values), np.inf, values), 0.5, method="inverted_cdf")
-        text = f"{label}: n = {values.size}, damped {100 * damped.size / values.size:.0f} %"
+        text = f"{_short_label(cases, index, study, str(label))}: n = {values.size}"
+        text += f", damped {100 * damped.size / values.size:.0f} %"
         if np.isfinite(median):
             text += f", median {median:.0f} s"
         axis.step(x, y, where="post", color=color, lw=1.4, label=text)
     axis.set_xlabel("damping time [s]")
-    axis.set_ylabel("fraction of realisations damped by then")
+    axis.set_ylabel("fraction of realisations damped by then [-]")
     axis.set_ylim(0.0, 1.02)
     axis.set_xlim(left=0.0)
     axis.grid(True, lw=0.4, alpha=0.6)
-    axis.legend(fontsize="small", loc="upper left")
+    axis.legend(fontsize="small", loc="lower right")
     threshold = _threshold(study)
     axis.set_title(
         "Distribution of the damping time"
@@ -288,11 +379,28 @@ def plot_damping_time_distribution(results_dir, file_name: str = "damping_time_d
     return path
 
 
+#: Width of the running window of the α envelope, in orbits.
+ALPHA_ENVELOPE_ORBITS = 0.25
+
+
+def _running_extremes(values: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Running minimum and maximum over a centred window of ``width`` samples (the ends padded)."""
+    if width <= 1 or values.size == 0:
+        return values, values
+    half = width // 2
+    padded = np.pad(values, (half, width - 1 - half), mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, width)
+    return windows.min(axis=1), windows.max(axis=1)
+
+
 def plot_hysteresis(results_dir, file_name: str = "hysteresis.png") -> Path:
     """|ω|(t) and α(t) per case from ``detumbling.csv`` and ``hysteresis_cases.csv`` (paper Figs. 13, 14).
 
     Cases of different horizons (rods alone over many orbits, B-dot over a few) get a column each
-    (longest first), the rate above the angle of attack, each case's settling window shaded.
+    (longest first), the rate above the angle of attack, each case's settling window shaded. α is
+    drawn as its envelope, the running minimum-maximum over a quarter orbit (the swings of α are
+    shorter than the samples can follow at tens of °/s), its running maximum as a line. One legend
+    below the panels.
     """
     results_dir = Path(results_dir)
     cases, series = read_detumbling(results_dir, "hysteresis_cases.csv")
@@ -302,10 +410,12 @@ def plot_hysteresis(results_dir, file_name: str = "hysteresis.png") -> Path:
     ends = [float(np.max(part["t_s"])) for part in series]
     horizons = sorted(set(ends), reverse=True)[:3]
     columns = len(horizons)
-    figure = Figure(figsize=(6.0 * columns + 1.5, 8.0), layout="constrained")
+    figure = Figure(figsize=(6.0 * columns + 1.5, 8.6), layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.subplots(2, columns, squeeze=False)
     orbital = np.atleast_1d(cases["orbital_rate_deg_s"])
+    period_s = 360.0 / orbital[0] if orbital.size and np.isfinite(orbital[0]) and orbital[0] > 0 else np.nan
+    handles = []
     for column, horizon in enumerate(horizons):
         rate_axis, alpha_axis = axes[0, column], axes[1, column]
         members = [i for i, end in enumerate(ends) if end == horizon or (column == columns - 1 and end < horizon)]
@@ -316,29 +426,47 @@ def plot_hysteresis(results_dir, file_name: str = "hysteresis.png") -> Path:
             many = bool(np.atleast_1d(cases["realisations"])[index] > 1)
             settle = cases["settling_angle_deg"][index]
             residual = cases["residual_rate_deg_s"][index]
+            window = cases["settling_window_s"][index]
             text = label
             if np.isfinite(settle):
-                text += f": α ≤ {settle:.1f}°, mean |ω| {residual:.3g} °/s at the end"
+                over = f" over the last {orbits_text(window, period_s)}" if np.isfinite(window) else ""
+                text += f": α ≤ {settle:.1f}°, mean |ω| = {residual:.3g} °/s{over}"
             _draw_rate(rate_axis, part, label, color, many, text)
+            handles.append(Line2D([], [], color=color, lw=1.6, label=text))
             alpha = part["alpha_q50_deg"] if many else part["alpha_deg"]
-            alpha_axis.plot(part["t_s"], alpha, color=color, lw=0.9, label=label)
+            t = part["t_s"]
+            step = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+            width = int(round(ALPHA_ENVELOPE_ORBITS * period_s / step)) if np.isfinite(period_s) else 1
+            low, high = _running_extremes(alpha, width)
+            alpha_axis.fill_between(t, low, high, color=color, alpha=0.14, lw=0)
+            alpha_axis.plot(t, high, color=color, lw=1.3)
+            alpha_axis.plot(t, low, color=color, lw=0.7)
             if np.isfinite(settle):
-                alpha_axis.axhline(settle, color=color, lw=0.7, ls=":")
-            window = cases["settling_window_s"][index]
-            if np.isfinite(window) and part["t_s"].size:
-                end = float(part["t_s"][-1])
+                alpha_axis.axhline(settle, color=color, lw=0.9, ls=":")
+            if np.isfinite(window) and t.size:
+                end = float(t[-1])
                 for axis in (rate_axis, alpha_axis):
                     axis.axvspan(max(0.0, end - window), end, color=color, alpha=0.08, lw=0)
         if threshold is not None:
-            rate_axis.axhline(threshold, color="black", lw=0.8, ls="--", label=f"threshold {threshold:g} °/s")
+            rate_axis.axhline(threshold, color="black", lw=0.8, ls="--")
         if orbital.size and np.isfinite(orbital[0]):
-            rate_axis.axhline(orbital[0], color="0.4", lw=0.8, ls="-.", label=f"orbital rate {orbital[0]:.3g} °/s")
-        rate_axis.set_yscale("log")
+            rate_axis.axhline(orbital[0], color="0.4", lw=0.8, ls="-.")
+        _rate_axis(rate_axis, True)
         alpha_axis.set_ylim(0.0, 180.0)
+        alpha_axis.set_yticks(np.arange(0, 181, 30))
         alpha_axis.set_xlabel("time t [s]")
         for axis in (rate_axis, alpha_axis):
             axis.grid(True, which="both", lw=0.3, alpha=0.6)
-            axis.legend(fontsize="small", loc="best")
+    if threshold is not None:
+        handles.append(Line2D([], [], color="black", lw=0.8, ls="--", label=f"rate threshold {threshold:g} °/s"))
+    if orbital.size and np.isfinite(orbital[0]):
+        handles.append(Line2D([], [], color="0.4", lw=0.8, ls="-.", label=f"orbital rate {orbital[0]:.3g} °/s"))
+    quarter = f"{ALPHA_ENVELOPE_ORBITS:g} orbit" + (
+        f" ({ALPHA_ENVELOPE_ORBITS * period_s:.0f} s)" if np.isfinite(period_s) else ""
+    )
+    handles.append(Patch(color="0.5", alpha=0.35, lw=0, label=f"α: running min-max over {quarter}"))
+    handles.append(Line2D([], [], color="0.3", lw=0.9, ls=":", label="settling angle: largest α in the shaded window"))
+    figure.legend(handles=handles, loc="outside lower center", ncol=2, fontsize="small", frameon=False)
     axes[0, 0].set_ylabel("|ω| (inertial) [deg/s]")
     axes[1, 0].set_ylabel("angle of attack α [deg]")
     figure.suptitle("Hysteresis rods: angular rate and angle of attack (settling windows shaded)")
