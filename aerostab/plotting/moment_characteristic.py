@@ -8,13 +8,20 @@ from matplotlib.figure import Figure
 
 from aerostab.results import read_table
 
-#: column → (legend, line style), in the order of the legend; (1) at φ = 0 coincides with (5).
+#: column → (legend, line style), in the order of the legend. (1) at φ = 0 coincides with (5): (5) is
+#: drawn as a wide pale band, (1) at φ = 0 as open circles on it, so both show.
 _STYLES = {
     "moment_eq1_phi45": ("(1) spatial, φ = 45°", dict(color="0.0", lw=1.6, ls="-")),
     "moment_eq2": ("(2) averaged over φ", dict(color="tab:blue", lw=1.6, ls="-")),
     "moment_eq3": ("(3) a_nk sin α, fit of (2)", dict(color="tab:blue", lw=1.4, ls="--")),
-    "moment_eq1_phi0": ("(1) spatial, φ = 0 (equals (5))", dict(color="0.0", lw=1.2, ls=":", zorder=3)),
-    "moment_eq5": ("(5) resonant decomposition, mean part", dict(color="tab:red", lw=2.2, ls="-", alpha=0.7)),
+    "moment_eq5": (
+        "(5) resonant decomposition, mean part (wide band)",
+        dict(color="tab:red", lw=5.0, ls="-", alpha=0.35, solid_capstyle="butt", zorder=2),
+    ),
+    "moment_eq1_phi0": (
+        "(1) spatial, φ = 0 (○ every 10°: equals (5))",
+        dict(color="0.0", ls="none", marker="o", ms=4.5, mfc="white", mew=1.0, markevery=10, zorder=4),
+    ),
     "moment_eq7": ("(7) m_nk sin α, fit of (5)", dict(color="tab:red", lw=1.4, ls="--")),
 }
 
@@ -31,7 +38,10 @@ def plot_moment_characteristic(results_dir, file_name: str = "moment_characteris
     for index, (axis, k_s) in enumerate(zip(axes, k_values, strict=True)):
         rows = table["k_s"] == k_s
         alpha = table["alpha_deg"][rows]
+        step = float(alpha[1] - alpha[0]) if alpha.size > 1 else 10.0
         for column, (label, style) in _STYLES.items():
+            if "markevery" in style:  # a marker every 10°, whatever the grid of α
+                style = {**style, "markevery": max(1, round(10.0 / step))}
             axis.plot(alpha, table[column][rows], label=label if index == 0 else None, **style)
         a_nk = np.atleast_1d(coefficients["a_nk"])[index]
         m_nk = np.atleast_1d(coefficients["m_nk"])[index]
