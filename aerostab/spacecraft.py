@@ -20,7 +20,6 @@ from aerostab.constants import DEFAULT_DRAG_COEFFICIENT
 from aerostab.spacecraft_values import (  # noqa: F401 - re-exported: the public names of the spacecraft
     PRESET_NOTES,
     PRESETS,
-    SPACECRAFT_KEYS,
     SpacecraftError,
     check_spacecraft_values,
 )
@@ -92,7 +91,13 @@ class Spacecraft(eqx.Module):
 def validate_spacecraft(spacecraft: Spacecraft) -> Spacecraft:
     """Check physical sense on concrete values (:func:`aerostab.spacecraft_values.check_spacecraft_values`);
     raise :class:`SpacecraftError` naming the field, or return the spacecraft."""
-    check_spacecraft_values(*(np.asarray(getattr(spacecraft, key)) for key in SPACECRAFT_KEYS))
+    check_spacecraft_values(
+        np.asarray(spacecraft.size_m),
+        np.asarray(spacecraft.mass_kg),
+        np.asarray(spacecraft.inertia_kg_m2),
+        np.asarray(spacecraft.cp_offset_m),
+        np.asarray(spacecraft.drag_coefficient),
+    )
     return spacecraft
 
 

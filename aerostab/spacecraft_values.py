@@ -1,9 +1,10 @@
 """Spacecraft values as plain numbers, importable without JAX: the paper's presets and the physical-sense checks.
 
-The study schema validates a spacecraft section with :func:`check_spacecraft_values` (numpy
-only), so ``aerostab validate`` needs no JAX; :class:`aerostab.spacecraft.Spacecraft` is the
-JAX model built from the same values, and :func:`aerostab.spacecraft.validate_spacecraft` applies
-the same checks to it.
+A study's spacecraft section is resolved (preset + overrides) and checked with
+:func:`check_spacecraft_values` once, when the study is loaded
+(:func:`aerostab.study.schema.resolve_spacecraft`), so ``aerostab validate`` needs no JAX;
+:class:`aerostab.spacecraft.Spacecraft` is the JAX model built from those values. Outside studies,
+:func:`aerostab.spacecraft.validate_spacecraft` applies the same checks to a built spacecraft.
 """
 
 import numpy as np

@@ -24,7 +24,7 @@ from aerostab.montecarlo import (
     UniformRates,
 )
 from aerostab.simulate import Integrator
-from aerostab.spacecraft import SPACECRAFT_KEYS, Spacecraft, validate_spacecraft
+from aerostab.spacecraft import Spacecraft
 from aerostab.torques import TORQUES, HysteresisTorque, ResidualDipoleTorque
 from aerostab.torques.hysteresis import ROD_LOOPS, FlatleyHenrettyRod, HysteresisRod, HysteresisRods
 
@@ -44,12 +44,12 @@ def build_atmosphere(atmosphere):
 
 
 def build_spacecraft(section) -> Spacecraft:
-    """Spacecraft of a resolved ``spacecraft`` section (every value filled in), validated."""
-    values = {key: getattr(section, key) for key in SPACECRAFT_KEYS}
-    missing = [key for key, value in values.items() if value is None]
-    if missing:
-        raise ValueError(f"spacecraft section not resolved (missing {', '.join(missing)}): load it with load_study")
-    return validate_spacecraft(Spacecraft(**values))
+    """Spacecraft of a resolved ``spacecraft`` section: every value filled in and checked by the loader
+    (:func:`aerostab.study.schema.resolve_spacecraft`), so it is only constructed here."""
+    values = (section.size_m, section.mass_kg, section.inertia_kg_m2, section.cp_offset_m, section.drag_coefficient)
+    if any(value is None for value in values):
+        raise ValueError("spacecraft section not resolved (a value is missing): load the study with load_study")
+    return Spacecraft(*values)
 
 
 def box_parameters(section) -> dict:

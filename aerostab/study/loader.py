@@ -61,7 +61,7 @@ from aerostab.study.schema import (
     COMMON_SECTIONS,
     StudyBase,
     StudyHeader,
-    resolve_spacecraft_values,
+    resolve_spacecraft,
     semantic_issues,
 )
 from aerostab.study.yaml_reading import (  # noqa: F401
@@ -161,6 +161,11 @@ def validate_case(raw: Mapping, kind: StudyKind | None) -> tuple[StudyBase | Non
                     sections[name] = field.get_default(call_default_factory=True)
             except ValidationError:
                 pass
+    if sections.get("spacecraft") is not None:  # preset + overrides → values, checked: the one time
+        resolved, problems = resolve_spacecraft(sections["spacecraft"])
+        issues += problems
+        if resolved is not None:
+            sections["spacecraft"] = resolved
     issues += semantic_issues(sections, taken=set(_section_models(model)))
     if kind is not None:
         issues += kind.check(sections)
@@ -168,8 +173,7 @@ def validate_case(raw: Mapping, kind: StudyKind | None) -> tuple[StudyBase | Non
         return None, issues
     if getattr(study, "spacecraft", None) is None:
         return study, []
-    values, _ = resolve_spacecraft_values(study.spacecraft)
-    return study.model_copy(update={"spacecraft": study.spacecraft.model_copy(update=values)}), []
+    return study.model_copy(update={"spacecraft": sections["spacecraft"]}), []
 
 
 def _given(mapping: Mapping, path: str) -> bool:

@@ -34,7 +34,7 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError, PydanticUndefined
 
-from aerostab.constants import EARTH_MU_M3_S2, EARTH_RADIUS_M
+from aerostab.constants import DEFAULT_DRAG_COEFFICIENT, EARTH_MU_M3_S2, EARTH_RADIUS_M
 from aerostab.environment.epochs import datetime_to_decimal_year, epoch_datetime
 from aerostab.environment.names import (
     ATMOSPHERE_TABLES,
@@ -780,36 +780,46 @@ CASE_KEYS = ("cases", "sweep")
 def resolve_spacecraft_values(
     section: SpacecraftSection, path: str = "spacecraft"
 ) -> tuple[dict, list[tuple[str, str]]]:
-    """Preset values overridden by the given keys; issues ``(key, message)`` for missing ones.
+    """Preset values overridden by the given keys (the one place they are merged); issues
+    ``(key, message)`` for the values that neither gives.
 
     ``path``: where the section is in the file (``spacecraft``, or e.g. ``map.spacecraft``).
     """
-    values = dict(PRESETS[section.preset]) if section.preset else {}
-    issues = []
-    for key in SPACECRAFT_KEYS:
-        given = getattr(section, key)
-        if given is not None:
-            values[key] = given
-        elif key == "drag_coefficient":
-            values.setdefault(key, PRESETS["samsat-qb50"]["drag_coefficient"])
-        elif key not in values:
-            issues.append((f"{path}.{key}", f"required when no preset is given (presets: {', '.join(PRESETS)})"))
+    given = {key: value for key, value in section if key != "preset" and value is not None}
+    values = {"drag_coefficient": DEFAULT_DRAG_COEFFICIENT, **PRESETS.get(section.preset, {}), **given}
+    issues = [
+        (f"{path}.{key}", f"required when no preset is given (presets: {', '.join(PRESETS)})")
+        for key in SPACECRAFT_KEYS
+        if key not in values
+    ]
     return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}, issues
 
 
-def spacecraft_issues(section: SpacecraftSection, path: str = "spacecraft") -> list[tuple[str, str]]:
-    """Missing values and physical sense (:func:`aerostab.spacecraft.validate_spacecraft`) of a spacecraft section."""
+def resolve_spacecraft(
+    section: SpacecraftSection, path: str = "spacecraft"
+) -> tuple[SpacecraftSection | None, list[tuple[str, str]]]:
+    """A spacecraft section resolved and checked once: ``(the section with every value filled in,
+    [])``, or ``(None, issues)`` for missing values or values without physical sense
+    (:func:`aerostab.spacecraft_values.check_spacecraft_values`). The loader applies it to the
+    study's ``spacecraft``; :func:`aerostab.study.build.build_spacecraft` then only constructs.
+    """
     values, issues = resolve_spacecraft_values(section, path)
+    if not issues:
+        try:
+            check_spacecraft_values(**values)
+        except SpacecraftError as error:
+            reason = error.reason
+            if "got" not in reason:
+                reason += f", got {format_value(values[error.field])}"
+            issues.append((f"{path}.{error.field}", reason))
     if issues:
-        return issues
-    try:
-        check_spacecraft_values(**values)
-    except SpacecraftError as error:
-        reason = error.reason
-        if "got" not in reason:
-            reason += f", got {format_value(values[error.field])}"
-        issues.append((f"{path}.{error.field}", reason))
-    return issues
+        return None, issues
+    return section.model_copy(update=values), []
+
+
+def spacecraft_issues(section: SpacecraftSection, path: str = "spacecraft") -> list[tuple[str, str]]:
+    """The issues of :func:`resolve_spacecraft` (for a spacecraft inside a kind's section)."""
+    return resolve_spacecraft(section, path)[1]
 
 
 def resolved_spacecraft_section(section: SpacecraftSection) -> SpacecraftSection:
@@ -902,11 +912,9 @@ def semantic_issues(sections: dict, taken=None) -> list[tuple[str, str]]:
     """Checks that involve several keys or the physics; ``sections`` maps name → validated section.
 
     ``taken``: the names of the sections of the study's model (for checks that depend on them).
+    The spacecraft is checked where it is resolved (:func:`resolve_spacecraft`, by the loader).
     """
     issues = []
-    spacecraft = sections.get("spacecraft")
-    if spacecraft is not None:
-        issues += spacecraft_issues(spacecraft)
     orbit, environment = sections.get("orbit"), sections.get("environment")
     if orbit is not None and environment is not None:
         issues += altitude_issues("orbit.altitude_km", [orbit.altitude_km], environment.atmosphere, indexed=False)
