@@ -1,4 +1,7 @@
-"""Small helpers for the invariant checks of models (``__check_init__``, STYLE idiom 1)."""
+"""Small helpers for the invariant checks of models (``__check_init__``).
+
+Every model checks its invariants when it is built, so that a wrong value fails at once.
+"""
 
 import jax
 import jax.numpy as jnp

@@ -1,4 +1,4 @@
-"""Magnetic detumbling: the B-dot closed loop of SPEC §7, integrated as a hybrid system.
+"""Magnetic detumbling: the B-dot closed loop of ``docs/models.md#magnetic-control``, integrated as a hybrid system.
 
 The controller is discrete (measure → compute → control with a held dipole → delay, the
 cyclogram of :class:`aerostab.control.Cyclogram`), the rotation fast (up to 90 °/s): every phase
@@ -109,7 +109,7 @@ class DetumblingResult(eqx.Module):
         omega_B_rad_s: (n_records, 3) body rates relative to inertial space [rad/s].
         rate_deg_s: (n_records,) ``|ω_B|`` [°/s] (inertial).
         kinetic_energy_J: (n_records,) rotational kinetic energy ``½ ωᵀJω`` [J].
-        alpha_deg: (n_records,) spatial angle of attack [°] (SPEC §3).
+        alpha_deg: (n_records,) spatial angle of attack [°].
         dipole_A_m2: (n_records, 3) the coil dipole held in the control interval of the cycle that
             starts at that record [A·m²] (zeros for the final record and for passive runs).
         final_state: (9,) state vector at the end.
@@ -175,7 +175,7 @@ def simulate_detumbling(
     record_states: bool = False,
     field_per_stage: bool = False,
 ) -> DetumblingResult:
-    r"""Integrate the B-dot closed loop (SPEC §7) from ``y0`` over ``[0, horizon_s]``.
+    r"""Integrate the B-dot closed loop from ``y0`` over ``[0, horizon_s]``.
 
     **The hybrid system.** The controller is discrete; the cyclogram repeats from t = 0 with
     period ``T = Δm + Δc + Δctr + Δd``. In cycle k (start ``c = kT``):

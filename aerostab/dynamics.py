@@ -1,4 +1,5 @@
-"""Equations of motion about the centre of mass (SPEC §5) and the planar model (8).
+"""Equations of motion about the centre of mass and the planar model (8)
+(``docs/models.md#equations-of-motion``).
 
 State vector ``y`` (9,), SI units:
 
@@ -13,7 +14,7 @@ Right-hand side:
 
 - kinematics ``dq/dt = ½ q ⊗ (0, ω_B)``;
 - Euler ``J dω/dt + ω × J ω = Σ M`` (full inertia tensor);
-- slow decay ``dH/dt = −σ_x ρ sqrt(μ (R_E + H))``, ``σ_x = c0 A(ê)/m`` (SPEC §2);
+- slow decay ``dH/dt = −σ_x ρ sqrt(μ (R_E + H))``, ``σ_x = c0 A(ê)/m`` (``docs/models.md#orbit-and-atmosphere``);
 - ``du/dt = sqrt(μ/(R_E + H)³)``.
 
 The time ``t`` enters through the environment only: a geomagnetic field turns with the Earth
@@ -142,7 +143,7 @@ def rhs_components(model: AttitudeModel, t, y, face_signs=None):
 
 
 def rhs(model: AttitudeModel, t, y, face_signs=None):
-    """dy/dt (9,) of the spatial motion about the CM (SPEC §5).
+    """dy/dt (9,) of the spatial motion about the CM.
 
     ``face_signs`` (3,) freezes ``sign(ê_i)`` in the projected area (used by the integrator
     on steps that end on a face crossing); ``None`` uses the actual signs.
@@ -151,7 +152,7 @@ def rhs(model: AttitudeModel, t, y, face_signs=None):
 
 
 def flow_direction_B(model: AttitudeModel, y):
-    """ê: unit velocity relative to the atmosphere in body axes (SPEC §3)."""
+    """ê: unit velocity relative to the atmosphere in body axes (``docs/models.md#spacecraft-and-frames``)."""
     return components.stack(flow_direction_and_rate_components_B(model, components.split(y))[0])
 
 
@@ -182,7 +183,7 @@ def flow_direction_and_rate_B(model: AttitudeModel, y):
 
 
 def angle_of_attack_and_spin(model: AttitudeModel, y):
-    """Spatial angle of attack α ∈ [0, π] and spin angle φ ∈ (−π, π] [rad] (SPEC §3).
+    """Spatial angle of attack α ∈ [0, π] and spin angle φ ∈ (−π, π] [rad] (``docs/models.md#spacecraft-and-frames``).
 
     ``ê = (cos α, sin α sin φ, sin α cos φ)``: φ is the azimuth of ê's projection on the body
     y–z plane measured from z toward y.
@@ -208,7 +209,7 @@ def initial_state(
     plane_angle_rad=0.0,
     argument_of_latitude_rad=0.0,
 ):
-    """Initial state vector (SPEC §8).
+    """Initial state vector (``docs/models.md#spacecraft-and-frames``).
 
     Attitude: body x along the flow, body z along the normal of the (flow, zenith) plane —
     the orbit normal when the atmosphere does not co-rotate, about 0.05 rad off it when it does

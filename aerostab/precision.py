@@ -1,4 +1,4 @@
-"""float64 is required everywhere (SPEC conventions; STYLE idiom 6)."""
+"""float64 is required everywhere: the CLI and the tests enable it first; the library checks it (``docs/models.md``)."""
 
 import jax
 import jax.numpy as jnp

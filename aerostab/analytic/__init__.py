@@ -1,4 +1,6 @@
-"""Closed-form laws of the paper (SPEC §4-§6), vectorised and differentiable JAX functions in SI units.
+"""Closed-form laws of the paper, vectorised and differentiable JAX functions in SI units.
+
+The laws are stated in ``docs/models.md#analytic-laws``.
 
 - :mod:`~aerostab.analytic.moment`: moment characteristics (1)-(7), fit coefficients a_nk, m_nk.
 - :mod:`~aerostab.analytic.planar`: model (8), energy (9), α_max (10), laws (11), (12).

@@ -1,5 +1,5 @@
 """Design synthesis (22), (23): the design parameter ``d = Δx·l·b/J_n`` [m/kg] that keeps
-``α_max < α*`` with probability ``p*`` (SPEC §6).
+``α_max < α*`` with probability ``p*`` (``docs/models.md#design-synthesis``).
 
 Derivation (checked in the tests by inverting (11), (12) numerically): with the aerodynamic
 moment dominant (``c = 0``) and only the side-face term of (2) kept as the sinusoidal
@@ -109,7 +109,7 @@ def allowed_rate_max_uniform(
 
 
 def design_parameter(cp_offset_m, length_m, width_m, transverse_inertia_kg_m2):
-    """``d = Δx l b / J_n`` [m/kg] (SPEC §6)."""
+    """``d = Δx l b / J_n`` [m/kg], the design parameter of (22), (23) (``docs/models.md#design-synthesis``)."""
     return cp_offset_m * length_m * width_m / transverse_inertia_kg_m2
 
 

@@ -1,4 +1,5 @@
-"""Moment characteristics of the box in free-molecular flow and their reduced forms (SPEC §4).
+"""Moment characteristics of the box in free-molecular flow and their reduced forms, paper eqs. (1)-(7)
+(``docs/models.md#torques``).
 
 All functions broadcast (``jnp`` elementwise) and differentiate. Angles in rad, the moments
 are *angular accelerations* about the axis normal to the angle-of-attack plane [1/s²],

@@ -1,4 +1,5 @@
-"""Planar model (8) and the distribution laws (11), (12) of the maximum angle of attack (SPEC §5, §6).
+"""Planar model (8) and the distribution laws (11), (12) of the maximum angle of attack
+(``docs/models.md#equations-of-motion``, ``docs/models.md#analytic-laws``).
 
 Model (8), motion in the orbit plane at constant altitude: ``α̈ = a sin α + c sin 2α`` with
 ``a = m0·a_nk`` (aerodynamic, sinusoidal fit (3); ``a < 0`` restores) and
@@ -40,7 +41,7 @@ def coefficient_a(m0, a_nk):
 
 
 def coefficient_c(inertia_x_kg_m2, transverse_inertia_kg_m2, orbital_rate_rad_s):
-    """``c(H) = 3 (J_n − J_x) ω_orb² / (2 J_n)`` [1/s²], gravity-gradient coefficient of (8) (SPEC §4)."""
+    """``c(H) = 3 (J_n − J_x) ω_orb² / (2 J_n)`` [1/s²], gravity-gradient coefficient of (8)."""
     return 3.0 * (transverse_inertia_kg_m2 - inertia_x_kg_m2) * orbital_rate_rad_s**2 / (2.0 * transverse_inertia_kg_m2)
 
 

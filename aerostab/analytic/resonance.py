@@ -1,4 +1,5 @@
-"""Resonances of the perturbed spatial motion: relations (17) and critical roll rates (19)-(21) (SPEC §6).
+"""Resonances of the perturbed spatial motion: relations (17) and critical roll rates (19)-(21)
+(``docs/models.md#resonances``).
 
 A resonance ``m ω − n λ = 0`` (17) of the oscillation frequency ω (16) and the mean spin rate
 λ (15) with the ``|sin 2φ|`` perturbation (6). The critical roll rate ``ω_xkr`` of each
@@ -24,7 +25,7 @@ RESONANCE_RELATIONS = (
     ("omega=4lambda", 1, 4),
 )
 
-#: Precession type in which each relation occurs: +1 direct (G > R), −1 reverse (R > G) (SPEC §6).
+#: Precession type in which each relation occurs: +1 direct (G > R), −1 reverse (R > G).
 RESONANCE_PRECESSION = {
     "omega=-4lambda": 1,
     "3omega=4lambda": -1,

@@ -1,4 +1,5 @@
-"""Scaling relations, the aerodynamic vs gravity-gradient moment map, and orbit decay (SPEC §2, §6).
+"""Scaling relations, the aerodynamic vs gravity-gradient moment map, and orbit decay
+(``docs/models.md#analytic-laws``, ``docs/models.md#orbit-and-atmosphere``).
 
 - Ballistic coefficient ``σ_x = c0 A / m`` [m²/kg] with the projected area
   ``A = S(|cos α| + k_s sin α (|sin φ| + |cos φ|))`` of a square box (the general box below).
@@ -8,7 +9,7 @@
 - Similar satellites N times larger (lengths ×N, mass ×N³γ, inertia ×N⁵γ, γ the ratio of
   volumetric densities large/small): the *small* satellite's ballistic coefficient is
   ``N γ`` times the large one's, its aerodynamic angular accelerations ``N² γ`` times
-  (SPEC: ``σ_c/σ_m = N γ_m/γ_c``, accelerations ``N² γ_m/γ_c``, c = CubeSat, m = the large one).
+  (the paper: ``σ_c/σ_m = N γ_m/γ_c``, accelerations ``N² γ_m/γ_c``, c = CubeSat, m = the large one).
 - Decay of a circular orbit ``da/dt = −σ_x ρ(h) sqrt(μ a)``, ``a = R_E + h``.
 """
 
@@ -23,12 +24,12 @@ from aerostab.constants import EARTH_MU_M3_S2, EARTH_RADIUS_M
 
 
 def ballistic_coefficient(drag_coefficient, area_m2, mass_kg):
-    """``σ_x = c0 A / m`` [m²/kg] (SPEC §2, §6)."""
+    """``σ_x = c0 A / m`` [m²/kg], the ballistic coefficient."""
     return drag_coefficient * area_m2 / mass_kg
 
 
 def projected_area(size_m, alpha, phi):
-    """Area of the box normal to the flow [m²] at attitude (α, φ) (SPEC §2).
+    """Area of the box normal to the flow [m²] at attitude (α, φ) (``docs/models.md#orbit-and-atmosphere``).
 
     ``A = b_y b_z |cos α| + l b_z |sin α sin φ| + l b_y |sin α cos φ|`` for sides
     ``size_m = (l, b_y, b_z)`` (..., 3); for a square base (b_y = b_z = b) this is
@@ -87,7 +88,7 @@ def max_aero_to_max_gravity_ratio(
     *,
     moment="spatial",
 ):
-    """``max M_a / max M_g`` (paper Fig. 2; SPEC §9 study 3) for a dynamically symmetric box.
+    """``max M_a / max M_g`` (paper Fig. 2) for a dynamically symmetric box.
 
     The aerodynamic maximum is that of the spatial characteristic (1) over α **and** φ (the
     worst spin angle φ = 45°; ``moment="averaged"`` uses (2), averaged over φ, instead); the
@@ -121,7 +122,7 @@ class ScaledSpacecraft(NamedTuple):
 
 
 def scale_spacecraft_parameters(size_m, mass_kg, inertia, cp_offset_m, factor, density_ratio=1.0):
-    """A satellite ``factor`` = N times larger in every dimension (SPEC §6, scaling relations).
+    """A satellite ``factor`` = N times larger in every dimension (``docs/models.md#analytic-laws``, scaling).
 
     Lengths and Δx ×N (equal relative margin Δx̄), mass ×N³γ, inertia ×N⁵γ, with
     ``γ = density_ratio`` the volumetric density of the large satellite over the small one's.
@@ -155,7 +156,9 @@ def _density(atmosphere_or_fn, altitude_m):
 
 
 def decay_rate(altitude_m, ballistic_coefficient, density_fn, mu=EARTH_MU_M3_S2, earth_radius=EARTH_RADIUS_M):
-    """``dh/dt = da/dt = −σ_x ρ(h) sqrt(μ (R_E + h))`` [m/s] for a circular orbit (SPEC §2).
+    """``dh/dt = da/dt = −σ_x ρ(h) sqrt(μ (R_E + h))`` [m/s] for a circular orbit.
+
+    The decay law of ``docs/models.md#orbit-and-atmosphere``.
 
     ``density_fn``: a callable ``ρ(h)`` [kg/m³] or an :class:`aerostab.environment.AbstractAtmosphere`.
     """

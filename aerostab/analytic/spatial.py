@@ -1,18 +1,18 @@
 """Spatial motion with the sinusoidal characteristic (7): precession, elliptic solution (13)-(14),
-frequencies (15)-(16) (SPEC §6).
+frequencies (15)-(16) (``docs/models.md#analytic-laws``).
 
 With ``M_α = m0 m_nk sin α`` and the flow direction fixed in inertial space (the orbit's
 rotation ``ω_orb ≪ ω_a`` is neglected), a dynamically symmetric satellite is a Lagrange top
 with potential ``−J_n ω_a² cos α``, ``ω_a² = −m0 m_nk`` [1/s²]. Its integrals (per J_n):
 
 - ``R = J̄x ω_x`` (momentum along body x), ``G = R cos α + (ω_y sin φ + ω_z cos φ) sin α``
-  (momentum along the flow ê, SPEC §3) [rad/s];
+  (momentum along the flow ê of ``docs/models.md#spacecraft-and-frames``) [rad/s];
 - energy, which gives, in ``u = cos α``,
   ``u̇² = f(u) = (1 − u²)(C + 2ω_a² u) − (G − R u)² = 2ω_a² (u − x)(x2 − u)(u − u3)``,
   ``C = α̇² + (G − R u)²/(1 − u²) − 2ω_a² u``.
 
 f has three real roots ``u3 < −1 ≤ x = cos α_max ≤ x2 = cos α_min ≤ 1``; with
-``η = (x2 − u3)/2`` and ``S = (a_s − b_s x)/(1 − x²) = −(x2 + u3)/2`` the SPEC's
+``η = (x2 − u3)/2`` and ``S = (a_s − b_s x)/(1 − x²) = −(x2 + u3)/2`` the paper's
 ``x2 = η − S`` and ``η² = 1 − 2(a_s x − b_s)/(1 − x²) + S²`` follow from Vieta's formulas
 (``a_s = (R² + G²)/(4ω_a²)``, ``b_s = RG/(2ω_a²)``), and the standard reduction gives (13):
 ``cos α = x + (x2 − x) cn²(β(t − t0) + K, k)``, ``k² = (x2 − x)/(2η)``, ``β = ω_a sqrt(η)``;
@@ -59,10 +59,11 @@ def omega_a(m0, m_nk):
 
 
 def momentum_projections(inertia_ratio_x, omega_B, alpha, phi):
-    """``(R, G)`` [rad/s]: angular momentum / J_n on body x and on the flow direction (SPEC §6).
+    """``(R, G)`` [rad/s]: angular momentum / J_n on body x and on the flow direction.
 
     ``R = J̄x ω_x``, ``G = R cos α + (ω_y sin φ + ω_z cos φ) sin α``; ``omega_B`` (..., 3) are
-    the body rates relative to inertial space [rad/s], ``J̄x = J_x/J_n``, α, φ of SPEC §3.
+    the body rates relative to inertial space [rad/s], ``J̄x = J_x/J_n``, α, φ of
+    ``docs/models.md#spacecraft-and-frames``.
     """
     omega_B = jnp.asarray(omega_B, dtype=float)
     wx, wy, wz = omega_B[..., 0], omega_B[..., 1], omega_B[..., 2]
@@ -72,7 +73,7 @@ def momentum_projections(inertia_ratio_x, omega_B, alpha, phi):
 
 
 def precession_type(R, G):
-    """+1 for direct precession (``G > R``), −1 for reverse (``R ≥ G``) (SPEC §6)."""
+    """+1 for direct precession (``G > R``), −1 for reverse (``R ≥ G``)."""
     return jnp.where(G > R, 1, -1)
 
 
@@ -104,7 +105,7 @@ def oscillation_frequency(R, omega_a):
 
 
 class EllipticParameters(NamedTuple):
-    """Intermediate quantities of solution (13) (SPEC §6); frequencies in rad/s, period in s."""
+    """Intermediate quantities of solution (13); frequencies in rad/s, period in s."""
 
     cos_alpha_max: jnp.ndarray  # x
     cos_alpha_min: jnp.ndarray  # x2 = η − (a_s − b_s x)/(1 − x²)
@@ -120,7 +121,7 @@ class EllipticParameters(NamedTuple):
 
 
 def elliptic_parameters(m0, m_nk, R, G, cos_alpha_max):
-    """The x2, η, a_s, b_s, A1, k, β, K, ω and period of solution (13), paper eq. (13) (SPEC §6).
+    """The x2, η, a_s, b_s, A1, k, β, K, ω and period of solution (13), paper eq. (13).
 
     ``m0`` [1/s²] (< 0), ``m_nk`` [-], ``R, G`` [rad/s], ``cos_alpha_max`` = x, the smaller root
     of f in [−1, 1) (from :func:`cos_alpha_extrema`, or a measured α_max).
@@ -181,7 +182,7 @@ def _cubic_coefficients_about(u0, m0, m_nk, R, G, alpha_dot0):
 
 
 def cos_alpha_extrema(m0, m_nk, R, G, alpha0, alpha_dot0):
-    """``(cos α_max, cos α_min)`` = (x, x2): the roots of f around ``cos α0`` (SPEC §6, from the energy integral).
+    """``(cos α_max, cos α_min)`` = (x, x2): the roots of f around ``cos α0`` (from the energy integral).
 
     The far root ``u3 < −1`` is found first (trigonometric formula, a simple root), then the
     cubic is deflated and the remaining quadratic solved without cancellation; the constant

@@ -1,4 +1,6 @@
-"""Magnetic attitude control building blocks (SPEC §7): magnetometer, B-dot law, cyclogram, metrics.
+"""Magnetic attitude control building blocks: magnetometer, B-dot law, cyclogram, metrics.
+
+The models are stated in ``docs/models.md#magnetic-control``.
 
 The closed loop itself is :func:`aerostab.detumbling.simulate_detumbling`.
 """

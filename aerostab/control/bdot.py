@@ -1,12 +1,12 @@
-"""B-dot control building blocks (SPEC §7): derivative of B from a least-squares quadratic fit,
-the B-dot law with coil-current saturation, and the control cyclogram.
+"""B-dot control building blocks: derivative of B from a least-squares quadratic fit, the B-dot law
+with coil-current saturation, and the control cyclogram (``docs/models.md#magnetic-control``).
 
 No integration happens here; the closed loop (sampling the field at the cyclogram's sample
 times, holding the dipole over the control interval) is assembled by the simulation layer.
 
 **Derivative of B.** Per axis, the samples ``B_i = B(τ_i)``, i = 1…n, of one measurement
 interval are fitted in the least-squares sense by ``B(τ) = a0 + a1 τ + a2 τ²``; the estimate is
-the fit's derivative at the last sample, ``Ḃ(τ_n) = a1 + 2 a2 τ_n`` (SPEC §7). The estimate is
+the fit's derivative at the last sample, ``Ḃ(τ_n) = a1 + 2 a2 τ_n``. The estimate is
 linear in the samples, ``Ḃ = Σ_i w_i B_i = wᵀB``, with a weight vector w that depends on the
 sample times only, so it is computed once per cyclogram and a control step costs one (n,)·(n, 3)
 product. For white noise of std σ on every sample the estimate's noise std is ``σ·‖w‖₂``
@@ -18,11 +18,11 @@ the trade-off of short intervals at high rates.
 (25) [A], ``m = S_c·I``, with gain k [A·m²·s/T] and coil effective area S_c [m²] (turns × area;
 0.5 m² for the paper's flat 10-layer PCB coils). The current is limited per axis to ``I_max``:
 the default ``I_max = 0.2 A`` gives ``S_c·I_max = 0.1 A·m²``, mid-range of CubeSat
-magnetorquers (0.05–0.2 A·m², SPEC §7).
+magnetorquers (0.05–0.2 A·m²).
 
 **Cyclogram.** One control cycle ``measure Δm → compute Δc → control Δctr → delay Δd``,
 repeated with period ``T = Δm + Δc + Δctr + Δd``; the delay lets the coils' field decay before
-the next measurement (``Δd ≥ 0.25 s``, SPEC §7; see :mod:`aerostab.control.magnetometer`).
+the next measurement (``Δd ≥ 0.25 s``, the paper's minimum; see :mod:`aerostab.control.magnetometer`).
 """
 
 from typing import NamedTuple
@@ -55,7 +55,7 @@ PHASE_NAMES = ("measure", "compute", "control", "delay")
 
 @jax.jit
 def lsq_quadratic_derivative_weights(tau_s):
-    """Weights w (n,) [1/s] with ``Ḃ(τ_n) = Σ_i w_i B(τ_i)`` for the LSQ quadratic fit (SPEC §7).
+    """Weights w (n,) [1/s] with ``Ḃ(τ_n) = Σ_i w_i B(τ_i)`` for the LSQ quadratic fit.
 
     The fit ``B(τ) = a0 + a1 τ + a2 τ²`` is solved in centred, scaled time
     ``s = (τ − τ̄)/h`` (τ̄ the mean, h half the span), where the Vandermonde matrix
@@ -82,7 +82,7 @@ def lsq_quadratic_derivative_weights(tau_s):
 
 @jax.jit
 def lsq_quadratic_derivative(tau_s, samples):
-    """Ḃ at the last sample (3,) [T/s] from the per-axis LSQ quadratic fit to ``samples`` (n, 3) [T] (SPEC §7).
+    """Ḃ at the last sample (3,) [T/s] from the per-axis LSQ quadratic fit to ``samples`` (n, 3) [T].
 
     ``Ḃ(τ_n) = a1 + 2 a2 τ_n`` = ``wᵀ samples`` with w from :func:`lsq_quadratic_derivative_weights`.
     Inside a scan, compute the weights once and use ``weights @ samples`` directly.
@@ -102,7 +102,7 @@ def derivative_noise_std(tau_s, sigma):
 
 
 class BdotController(eqx.Module):
-    """B-dot law ``m = −k·Ḃ`` (24), ``I = −(k/S_c)·Ḃ`` (25), current saturated per axis (SPEC §7).
+    """B-dot law ``m = −k·Ḃ`` (24), ``I = −(k/S_c)·Ḃ`` (25), current saturated per axis.
 
     Attributes:
         gain_A_m2_s_per_T: k [A·m²·s/T] (array leaf, differentiable). With Ḃ ≈ ω·B ≈ 1e-6…5e-5 T/s
@@ -182,7 +182,7 @@ class CyclePhase(NamedTuple):
 
 
 class Cyclogram(eqx.Module):
-    """One control cycle, repeated from t = 0: measure Δm → compute Δc → control Δctr → delay Δd (SPEC §7).
+    """One control cycle, repeated from t = 0: measure Δm → compute Δc → control Δctr → delay Δd.
 
     Intervals (time in cycle τ, half-open): measure ``[0, Δm)``, compute ``[Δm, Δm+Δc)``, control
     (coils on, dipole frozen) ``[Δm+Δc, Δm+Δc+Δctr)``, delay ``[Δm+Δc+Δctr, T)``. The n
@@ -199,7 +199,7 @@ class Cyclogram(eqx.Module):
         dt_measure_s: Δm [s] > 0.
         dt_compute_s: Δc [s] > 0.
         dt_control_s: Δctr [s] > 0.
-        dt_delay_s: Δd [s] ≥ 0.25 s (the coils' field must decay first, SPEC §7).
+        dt_delay_s: Δd [s] ≥ 0.25 s (the coils' field must decay first).
         sample_interval_s: the sensor's minimum sample interval h [s] (static).
         n_samples: samples per measurement interval, ≥ 3 for a quadratic fit (static).
         nominal_lengths_s: ``(Δm, Δc, Δctr, Δd)`` as Python floats when they were concrete at
@@ -259,7 +259,7 @@ class Cyclogram(eqx.Module):
         if delay is not None and delay < MIN_DELAY_S:
             raise ValueError(
                 f"Cyclogram.dt_delay_s = {float(delay)} s is shorter than the minimum delay {MIN_DELAY_S} s: "
-                "the coils' field must decay before the magnetometer is read again (SPEC §7)"
+                "the coils' field must decay before the magnetometer is read again"
             )
         if self.n_samples < 3:
             measure = concrete_or_none(self.dt_measure_s)

@@ -1,10 +1,11 @@
-"""Three-axis MEMS magnetometer with range clipping, quantisation, noise, bias and coil pollution (SPEC §7).
+"""Three-axis MEMS magnetometer with range clipping, quantisation, noise, bias and coil pollution
+(``docs/models.md#magnetic-control``).
 
 Reading model (all in body axes, tesla), in the order the hardware applies it:
 
     B_meas = Q( clip( B_true + b + B_coil + σ_B·ν, −B_range, +B_range ) ),   ν ~ N(0, I₃)
 
-- ``B_range = 4800 μT`` (SPEC §7; the AK8963 inside an MPU-9250 has this full scale),
+- ``B_range = 4800 μT`` (the paper's value; the AK8963 inside an MPU-9250 has this full scale),
 - ``Q(x) = q·round(x/q)``, ``q = 150 nT`` the resolution (one LSB; 4800 μT = 32000 LSB, so a
   clipped reading is still on the grid),
 - ``σ_B = 1500 nT`` per axis, white, independent between axes and samples,
@@ -13,7 +14,7 @@ Reading model (all in body axes, tesla), in the order the hardware applies it:
   (:meth:`Magnetometer.coil_field_residual`).
 
 **Coil pollution.** While a coil carries current its field at the sensor swamps the Earth's
-(SPEC §7: "readings are useless while the coils are on"), and after switch-off it decays.
+(the paper: the readings are useless while the coils are on), and after switch-off it decays.
 Model: the coils' field at the sensor is linear in the commanded dipole ``m`` [A·m²],
 
     B_coil = κ·m·f(t_off),   f = 1 while the coils are on (t_off < 0),  f = exp(−t_off/τ_d) after,
@@ -27,7 +28,7 @@ with ``t_off`` the time since switch-off [s]. Defaults:
 - ``τ_d = 0.035 s`` (the decay of the coil current through the driver and of the eddy currents
   it induces in the structure): chosen so that the residual of the saturated 0.1 A·m² dipole
   (160 μT) falls below one LSB (150 nT) after ``τ_d·ln(160 μT/150 nT) = 0.244 s``, i.e. just
-  within the paper's minimum delay ``Δd = 0.25 s`` (SPEC §7; 127 nT left at 0.25 s, 530 nT at
+  within the paper's minimum delay ``Δd = 0.25 s`` (127 nT left at 0.25 s, 530 nT at
   0.2 s). Shorter delays leave a decaying offset in the samples that biases the derivative.
 
 **Sample interval.** ``sample_interval_s = 0.01 s`` (100 Hz, the AK8963's fastest continuous
@@ -80,7 +81,7 @@ def _check_positive(name, value, *, allow_zero=False):
 
 
 class Magnetometer(eqx.Module):
-    """A three-axis magnetometer (SPEC §7); see the module docstring for the reading model.
+    """A three-axis magnetometer; see the module docstring for the reading model.
 
     Attributes:
         range_T: full-scale range B_range [T]; readings are clipped to ±B_range per axis.

@@ -1,5 +1,5 @@
 """Detumbling metrics on recorded rates (numpy post-processing of
-:class:`aerostab.detumbling.DetumblingResult`; SPEC §7, §9 item 8).
+:class:`aerostab.detumbling.DetumblingResult`; ``docs/models.md#magnetic-control``).
 
 Both functions take arrays whose last axis is the record axis, with any leading axes
 (realisations, cases): ``time_s`` ``(..., n)`` or ``(n,)`` and ``rate_deg_s`` ``(..., n)``.
@@ -10,7 +10,7 @@ Both functions take arrays whose last axis is the record axis, with any leading 
   only known at the records.
 - :func:`spun_up` — whether the rate grew beyond the initial rate by a margin. B-dot with a
   well-chosen cyclogram only removes energy; a wrongly chosen one (too long an interval at a
-  high rate, SPEC §7) pumps it in. The default margin is
+  high rate) pumps it in. The default margin is
   :data:`DEFAULT_SPIN_UP_RELATIVE_MARGIN` = 5 % of the initial rate: torque-free, ``|ω|`` of a
   dynamically symmetric body (``J_y = J_z``, the paper's presets) is constant, and the
   aerodynamic and gravity-gradient torques change a tumbling rate of 10…90 °/s by far less

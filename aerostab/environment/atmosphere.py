@@ -1,4 +1,4 @@
-"""Atmosphere density models ρ(H) (SPEC §2).
+"""Atmosphere density models ρ(H) (``docs/models.md#orbit-and-atmosphere``).
 
 ``gost4401-81`` (default) and ``us1976`` are tables shipped in ``aerostab/data`` and
 interpolated log-linearly, ``ρ(H) = exp(interp(H, H_i, ln ρ_i))``. Altitudes outside a
@@ -30,7 +30,7 @@ class AbstractAtmosphere(eqx.Module):
 
 
 class TabulatedAtmosphere(AbstractAtmosphere):
-    """Log-linear interpolation in a density table (SPEC §2).
+    """Log-linear interpolation in a density table.
 
     On a uniform altitude grid (the shipped tables: 1 km) the interval is found by index
     arithmetic instead of a binary search, which matters in the right-hand side under ``vmap``.
@@ -59,7 +59,7 @@ class TabulatedAtmosphere(AbstractAtmosphere):
 
 
 class ExponentialAtmosphere(AbstractAtmosphere):
-    """``ρ = ρ0·exp(−(H − H0)/H_s)`` (SPEC §2), defined on ``[min_altitude_m, max_altitude_m]``."""
+    """``ρ = ρ0·exp(−(H − H0)/H_s)`` , defined on ``[min_altitude_m, max_altitude_m]``."""
 
     rho0_kg_m3: jnp.ndarray
     h0_m: jnp.ndarray

@@ -1,4 +1,5 @@
-"""Geomagnetic field models in the inertial frame N: tilted dipole and IGRF (SPEC §2, §7).
+"""Geomagnetic field models in the inertial frame N: tilted dipole and IGRF
+(``docs/models.md#orbit-and-atmosphere``).
 
 Frames and time:
 
@@ -19,7 +20,7 @@ GMST (IAU 1982, Aoki et al. 1982, in the degree form of Meeus, *Astronomical Alg
 
 with JD the Julian date of the epoch, taken as UT1 ≈ UTC (|UT1 − UTC| < 0.9 s, i.e. < 0.004°).
 
-Tilted dipole (closed form; SPEC §2). The scalar potential ``V = (μ0/4π) m·r/r³`` gives
+Tilted dipole (closed form). The scalar potential ``V = (μ0/4π) m·r/r³`` gives
 ``B = −∇V = (μ0/4π) (3 r̂ (m·r̂) − m)/r³`` [T], ``m`` [A·m²]. Matching ``V`` to the degree-1
 IGRF terms ``a³ (g₁⁰ z + g₁¹ x + h₁¹ y)/r³`` gives ``m_E = (4π a³/μ0) (g₁¹, h₁¹, g₁⁰)``. With the
 real Earth ``g₁⁰ ≈ −29 400 nT < 0``: the moment points to geographic south, and on the
@@ -311,7 +312,7 @@ def spherical_harmonic_field_components_E(g_nT, h_nT, reference_radius_m, r_E):
 
 
 class AbstractMagneticField(eqx.Module):
-    """A geomagnetic field: ``field(t_s, r_N) -> B_N`` [T], inertial components (SPEC §2).
+    """A geomagnetic field: ``field(t_s, r_N) -> B_N`` [T], inertial components.
 
     ``t_s`` [s] is the time since the field's epoch (the simulation time), ``r_N`` the
     position [m], shape (3,) (or (3, …)). The Earth-fixed frame E turns about N's z axis by
@@ -361,7 +362,7 @@ def _earth_fixed_from_geocentric(colatitude_rad, longitude_rad):
 
 
 class TiltedDipole(AbstractMagneticField):
-    """Earth-fixed magnetic dipole rotating with the Earth (SPEC §2; module docstring).
+    """Earth-fixed magnetic dipole rotating with the Earth (module docstring).
 
     ``B_E = (μ0/4π) (3 r̂ (m_E·r̂) − m_E)/r³`` [T], ``m_E`` [A·m²] constant in E.
 
@@ -438,7 +439,7 @@ class TiltedDipole(AbstractMagneticField):
 
 
 class IGRF(AbstractMagneticField):
-    """The International Geomagnetic Reference Field, degree ``max_degree`` (SPEC §2).
+    """The International Geomagnetic Reference Field, degree ``max_degree``.
 
     Coefficients at the epoch and their secular rates are leaves (a Monte Carlo may perturb
     them); the degree is fixed by their shape. ``g(t) = g(epoch) + ġ t`` (module docstring).

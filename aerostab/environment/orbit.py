@@ -1,20 +1,21 @@
 """Circular orbit (optionally slowly decaying), flow relative to the atmosphere, and the
-environment sample shared by all torques in one right-hand-side call (SPEC §2, §3).
+environment sample shared by all torques in one right-hand-side call
+(``docs/models.md#orbit-and-atmosphere``, ``docs/models.md#spacecraft-and-frames``).
 
 Frames:
 
 - ``N``: inertial, Earth-centred; z along the Earth's rotation axis.
 - orbit: node ``n̂ = (cos Ω, sin Ω, 0)``, normal ``ĥ = (sin i sin Ω, −sin i cos Ω, cos i)``,
   ``p̂ = ĥ × n̂``; radius ``r̂(u) = cos u n̂ + sin u p̂`` at argument of latitude ``u``.
-- ``O`` (orbital / "trajectory" frame, SPEC §3): axis 1 along the velocity relative to the
+- ``O`` (orbital / "trajectory" frame): axis 1 along the velocity relative to the
   atmosphere, axis 2 along the radius (zenith), axis 3 = axis 1 × axis 2.
 
-Circular-orbit relations (SPEC §2): ``V = sqrt(μ/(R_E+H))``, ``ω_orb = sqrt(μ/(R_E+H)³)``,
+Circular-orbit relations: ``V = sqrt(μ/(R_E+H))``, ``ω_orb = sqrt(μ/(R_E+H)³)``,
 ``q = ρ V_rel²/2``. With co-rotation on, ``V_rel = V − ω_E × r`` (still normal to r).
 Slow decay: ``dH/dt = da/dt = −σ_x ρ sqrt(μ a)``, ``σ_x = c0 A / m`` with the
 attitude-dependent projected area A (computed in :mod:`aerostab.dynamics`).
 
-Geomagnetic field (SPEC §2, §4, §7; optional): ``B_N(t, r_N)`` of an
+Geomagnetic field (optional): ``B_N(t, r_N)`` of an
 :class:`aerostab.environment.geomagnetic.AbstractMagneticField`, with ``t`` the simulation
 time (= time since the field's epoch: the field turns with the Earth). The sample carries it
 in body axes, ``B_B = C_BN B_N``, and its rate as the body sees it,
@@ -41,10 +42,10 @@ from aerostab.trig import sin_cos
 
 
 class CircularOrbit(eqx.Module):
-    """A circular orbit of initial altitude ``altitude_m`` [m] (SPEC §2).
+    """A circular orbit of initial altitude ``altitude_m`` [m].
 
     ``decay`` and ``corotation`` are static switches: they select equations, not values.
-    The atmosphere co-rotates with the Earth by default (SPEC §3); the paper's analytic laws
+    The atmosphere co-rotates with the Earth by default; the paper's analytic laws
     ignore that rotation, so comparisons with them pass ``corotation=False``.
     """
 
@@ -195,12 +196,14 @@ def _zero_vector():
 
 
 class EnvironmentSample(eqx.Module):
-    """The environment at one instant, in the frames the torques need (SPEC §4 idiom 2).
+    """The environment at one instant, in the frames the torques need.
+
+    It is computed once per right-hand-side call and shared by every torque.
 
     Attributes:
         dcm_BN: inertial → body rotation, ``v_B = dcm_BN @ v_N``.
         flow_direction_B: unit velocity of the spacecraft relative to the atmosphere, body
-            axes — the ``ê = (cos α, sin α sin φ, sin α cos φ)`` of SPEC §3.
+            axes — the ``ê = (cos α, sin α sin φ, sin α cos φ)`` of ``docs/models.md#spacecraft-and-frames``.
         radius_unit_B: unit radius vector (zenith), body axes.
         dynamic_pressure_Pa: ``q = ρ V_rel²/2``.
         face_signs: the signs used for ``|ê_i|`` in projected areas: ``sign(ê)``, or the

@@ -1,4 +1,5 @@
-"""Tip-off dispersions and the random keys of a Monte Carlo ensemble (SPEC §8, STYLE idiom 5).
+"""Tip-off dispersions and the random keys of a Monte Carlo ensemble
+(``docs/models.md#monte-carlo-conventions``).
 
 Tip-off laws (initial angular velocity ``ω0`` in body axes, relative to the orbital frame or,
 with ``frame="inertial"``, to inertial space — see :func:`aerostab.dynamics.initial_state`):
@@ -18,7 +19,7 @@ The initial attitude is set by :class:`AngleDispersion`: the tilt ``α0`` of bod
 flow and the plane of that tilt (``plane_angle_rad`` about body x; 0 puts α0 in the orbit
 plane), fixed or drawn uniformly on ``[0, 2π)``. :class:`TipOff` bundles the two.
 
-Randomness (STYLE idiom 5): one ``seed`` per study, a stream per purpose and a key per
+Randomness is explicit: one ``seed`` per study, a stream per purpose and a key per
 realisation, ``key_i = fold_in(fold_in(key(seed), STREAMS[stream]), i)``. Realisation ``i``
 therefore depends only on ``(seed, stream, i)`` — never on the chunk it is drawn in, the
 chunk size or the device count — and any realisation can be replayed alone.
@@ -44,7 +45,7 @@ STREAMS = {
     "environment": 3,
 }
 
-#: Frames the initial rates may be relative to (SPEC §8, ``initial.rates.frame``).
+#: Frames the initial rates may be relative to (``initial.rates.frame``).
 RATE_FRAMES = ("orbital", "inertial")
 
 
@@ -82,9 +83,8 @@ def realisation_keys(seed, stream: str, indices):
 class AbstractRateDispersion(eqx.Module):
     """A tip-off law: ``sample(key) -> ω0 (3,)`` [rad/s], body axes, relative to ``frame``.
 
-    ``frame`` (static) is ``"orbital"`` (rates relative to the orbital frame, the default of
-    SPEC §8) or ``"inertial"``; it is passed on to :func:`aerostab.dynamics.initial_state`
-    as ``rates_frame``.
+    ``frame`` (static) is ``"orbital"`` (rates relative to the orbital frame, the default) or
+    ``"inertial"``; it is passed on to :func:`aerostab.dynamics.initial_state` as ``rates_frame``.
     """
 
     frame: eqx.AbstractVar[str]
@@ -99,7 +99,7 @@ class AbstractRateDispersion(eqx.Module):
 
 
 class NormalRates(AbstractRateDispersion):
-    """Independent normal components ``ω_i ~ N(0, ((3σ)_i/3)²)`` [rad/s] (SPEC §8, paper Fig. 3).
+    """Independent normal components ``ω_i ~ N(0, ((3σ)_i/3)²)`` [rad/s] (paper Fig. 3).
 
     Attributes:
         three_sigma_rad_s: ``(3σ_x, 3σ_y, 3σ_z)`` [rad/s].

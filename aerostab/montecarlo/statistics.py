@@ -1,4 +1,5 @@
-"""Distribution-free statistics of a Monte Carlo ensemble (SPEC §8); numpy and the standard library only.
+"""Distribution-free statistics of a Monte Carlo ensemble
+(``docs/models.md#monte-carlo-conventions``); numpy and the standard library only.
 
 - Empirical CDF ``F_n(x) = #{X_i ≤ x}/n`` and its Dvoretzky–Kiefer–Wolfowitz band: with
   probability at least ``1 − δ``, ``sup_x |F_n(x) − F(x)| ≤ ε = sqrt(ln(2/δ)/(2n))``
@@ -7,7 +8,7 @@
   law, ``B = #{X_i ≤ ξ_p} ~ Binomial(n, p)`` and ``P(X_(r) ≤ ξ_p < X_(s)) = P(r ≤ B ≤ s − 1)``;
   r and s are chosen from the binomial CDF so that this is at least the confidence.
 - Kolmogorov–Smirnov distance to an analytic, possibly *defective* CDF, restricted to
-  ``x < upper`` (SPEC §8: α_max < 180°, where the missing mass of the planar laws is the
+  ``x < upper`` (α_max < 180°, where the missing mass of the planar laws is the
   tumbling probability), and the two-sample KS distance with its asymptotic p-value.
 - ``P(X ≤ x*)`` and the tumbling fraction with Clopper–Pearson (exact binomial) intervals:
   for k successes in n, ``[B⁻¹(δ/2; k, n−k+1), B⁻¹(1−δ/2; k+1, n−k)]`` with the beta quantile
@@ -16,7 +17,7 @@
 SciPy is not a run-time dependency: the regularised incomplete beta function is evaluated by
 its continued fraction (modified Lentz), its inverse by bisection; both are tested against
 ``scipy.stats``. Samples with NaN (failed realisations) are rejected: drop them and report
-their count (STYLE idiom 8) before calling these functions.
+their count (numerical failures are reported, never swallowed) before calling these functions.
 """
 
 import math
@@ -244,7 +245,7 @@ def quantiles_with_ci(sample, probabilities=(0.5, 0.9, 0.95, 0.99), confidence=0
 
 
 def sup_distance_below(sample, analytic_cdf, upper=math.inf):
-    """``sup_{x < upper} |F_n(x) − F(x)|`` with ``F_n`` counting *all* n realisations (SPEC §8).
+    """``sup_{x < upper} |F_n(x) − F(x)|`` with ``F_n`` counting *all* n realisations.
 
     ``analytic_cdf`` is a vectorised callable, non-decreasing and continuous on ``(−∞, upper]``;
     it may be defective (``F(upper) < 1``, e.g. law (11) at α = π, whose missing mass is the

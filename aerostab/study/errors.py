@@ -1,4 +1,4 @@
-"""Study errors in our words: ``dotted.key.path: what is wrong, got VALUE`` (STYLE idiom 8).
+"""Study errors in our words: ``dotted.key.path: what is wrong, got VALUE``.
 
 Every problem of a file (and of each of its cases) is collected into one
 :class:`StudyError` before anything runs. Pydantic's ``ValidationError`` is translated here

@@ -1,4 +1,4 @@
-"""Free-molecular aerodynamic torque of a box (SPEC §4, paper eq. (1)).
+"""Free-molecular aerodynamic torque of a box, paper eq. (1) (``docs/models.md#torques``).
 
 Totally inelastic impact, no shadowing (convex box), resultant at the geometric centre:
 
@@ -32,7 +32,7 @@ def projected_area_m2(spacecraft, flow_direction_B, face_signs=None):
 
 
 class AerodynamicTorque(AbstractTorque):
-    """Torque of the free-molecular drag about the CM [N·m], body axes (SPEC §4)."""
+    """Torque of the free-molecular drag about the CM [N·m], body axes."""
 
     def __call__(self, t, state, env, spacecraft):
         area = projected_area_m2(spacecraft, env.flow_direction_B, env.face_signs)

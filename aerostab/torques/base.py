@@ -1,4 +1,8 @@
-"""The common torque interface (STYLE idiom 2): aerodynamic, gravity-gradient and magnetic torques."""
+"""The common torque interface: aerodynamic, gravity-gradient and magnetic torques.
+
+One signature for every torque, ``torque(t, state, env, spacecraft) -> (3,)`` in body axes; the
+environment sample ``env`` is computed once per right-hand side and shared (``docs/models.md#torques``).
+"""
 
 import abc
 

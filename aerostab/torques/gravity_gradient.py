@@ -1,4 +1,4 @@
-"""Gravity-gradient torque (SPEC §4): ``M_g = 3 ω_orb² (r̂ × J r̂)``, r̂ the unit radius in body axes.
+"""Gravity-gradient torque (``docs/models.md#torques``): ``M_g = 3 ω_orb² (r̂ × J r̂)``, r̂ the unit radius in body axes.
 
 In the orbit plane it gives ``α̈ = c sin 2α``, ``c = 3(J_n − J_x) ω_orb²/(2 J_n)``.
 """

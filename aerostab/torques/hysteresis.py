@@ -1,4 +1,4 @@
-r"""Hysteresis rods (SPEC §7): soft-magnetic rods that damp the rotation relative to the field.
+r"""Hysteresis rods (``docs/models.md#torques``): soft-magnetic rods that damp the rotation relative to the field.
 
 A rod of axis ``n`` (unit, body axes) sees the component ``B_τ = B·n`` of the geomagnetic
 induction [T], i.e. the external field strength ``H = B_τ/μ0`` [A/m] along it. Its material
@@ -8,7 +8,7 @@ descending one while it falls — and the rod carries the dipole
     ``m = count·V·B_rod/μ0 · n``    [A·m²]
 
 (``μ0 M ≈ B_rod`` because ``B_rod/μ0 ≫ H`` in a soft rod: ``μ0 H/B_rod ~ 1e-4``). The torque is
-``m × B`` (SPEC §4, :mod:`aerostab.torques.magnetic`).
+``m × B`` (:mod:`aerostab.torques.magnetic`).
 
 **Energy.** For a body turning in a field fixed in inertial space, ``dB_B/dt = −ω × B_B`` and the
 power of the rod's torque is ``M·ω = (m × B)·ω = m·dB_B/dt``. Over a cycle of ``B_τ`` the
@@ -27,7 +27,7 @@ cycle there. (Flatley & Henretty's full model follows minor loops by integrating
 Models
 ------
 
-:class:`HysteresisRod` — the paper's parallelogram model (SPEC §7)::
+:class:`HysteresisRod` — the paper's parallelogram model::
 
     m = (μ·V·B_r/(μ0·H_c))·(B_τ/μ0 − H_c·sign(Ḃ_τ))·n
 
@@ -44,7 +44,7 @@ permeability, so the factor ``μ`` counts it twice. We keep the formula as writt
 parameter (a user reproducing the paper sets its value); the presets and the default use
 ``μ = 1``, the physically consistent reading, with the rod's *apparent* ``B_r``, ``H_c`` (below).
 
-*Saturation* (not in the paper's formula; SPEC §7 asks for it): the linear induction
+*Saturation* (not in the paper's formula; a real rod saturates): the linear induction
 ``B_lin = (μ B_r/H_c)(H − H_c s)`` is limited smoothly, ``B_rod = B_s tanh(B_lin/B_s)``. tanh
 keeps ``|B_rod| < B_s``, is the identity to first order (``B_lin = B_s/2`` is lowered by 8 %,
 ``B_lin = B_s`` by 24 %) and is smooth for integration and gradients. ``saturation_T=None``
@@ -215,10 +215,10 @@ class AbstractHysteresisRod(AbstractMagneticDipole):
 
 
 class HysteresisRod(AbstractHysteresisRod):
-    r"""The paper's parallelogram rod (SPEC §7), with tanh saturation and a smoothed sign.
+    r"""The paper's parallelogram rod, with tanh saturation and a smoothed sign.
 
     ``B_rod = B_s tanh(B_lin/B_s)``, ``B_lin = (μ B_r/H_c)(B_τ/μ0 − H_c tanh(Ḃ_τ/ε))``, so that without
-    saturation ``m = (μ V B_r/(μ0 H_c))(B_τ/μ0 − H_c sign Ḃ_τ) n`` exactly as in SPEC §7. See the
+    saturation ``m = (μ V B_r/(μ0 H_c))(B_τ/μ0 − H_c sign Ḃ_τ) n`` exactly as in the paper. See the
     module docstring for the units and for why ``μ = 1`` (the default) is the consistent reading.
 
     Attributes:
@@ -448,7 +448,7 @@ class FlatleyHenrettyRod(AbstractHysteresisRod):
 
 
 class HysteresisRods(AbstractMagneticDipole):
-    """A set of rods (SPEC §7): their dipoles add (mutual interaction neglected).
+    """A set of rods: their dipoles add (mutual interaction neglected).
 
     Attributes:
         rods: tuple of :class:`AbstractHysteresisRod`.
@@ -480,7 +480,7 @@ class HysteresisRods(AbstractMagneticDipole):
 
 
 class HysteresisTorque(AbstractMagneticTorque):
-    """Torque ``m_rod × B`` [N·m] of hysteresis rods in the field of the environment sample (SPEC §4, §7).
+    """Torque ``m_rod × B`` [N·m] of hysteresis rods in the field of the environment sample.
 
     The rods' dipole is ``rods.dipole_B(env.field_B, env.field_rate_B)``: the branch of each rod's
     loop follows the body-frame rate of the field (``field_rate_B = C_BN dB_N/dt − ω × B_B``).

@@ -1,8 +1,8 @@
-r"""Magnetic torques on body dipoles (SPEC §4): ``M = m × B`` [N·m], body axes.
+r"""Magnetic torques on body dipoles (``docs/models.md#torques``): ``M = m × B`` [N·m], body axes.
 
 A magnetic dipole ``m`` [A·m²] in the geomagnetic induction ``B`` [T] feels the torque
 ``M = m × B`` [A·m²·T = N·m] (the field is uniform over the spacecraft, so there is no net
-force worth keeping). The dipole sources of SPEC §4 and §7 — a commanded coil dipole, the
+force worth keeping). The dipole sources — a commanded coil dipole, the
 hysteresis rods (:mod:`aerostab.torques.hysteresis`) and a residual dipole — all reduce to this.
 
 The building blocks here take the body-frame field ``B_B`` and its body-frame rate ``dB_B/dt``
@@ -34,7 +34,7 @@ from aerostab.torques.base import AbstractTorque
 
 
 def dipole_torque(dipole_B, field_B):
-    """Torque ``m × B`` [N·m] of a dipole ``m`` [A·m²] in the induction ``B`` [T] (SPEC §4), body axes."""
+    """Torque ``m × B`` [N·m] of a dipole ``m`` [A·m²] in the induction ``B`` [T], body axes."""
     return components.stack(components.cross(components.split(dipole_B), components.split(field_B)))
 
 
@@ -50,12 +50,12 @@ class AbstractMagneticDipole(eqx.Module):
         """Dipole moment [A·m²], body axes (3,)."""
 
     def torque_B(self, field_B, field_rate_B):
-        """Torque ``m × B`` [N·m], body axes (3,) (SPEC §4)."""
+        """Torque ``m × B`` [N·m], body axes (3,)."""
         return dipole_torque(self.dipole_B(field_B, field_rate_B), field_B)
 
 
 class ResidualDipole(AbstractMagneticDipole):
-    """A constant body dipole [A·m²] (SPEC §4: the spacecraft's residual magnetic moment).
+    """A constant body dipole [A·m²]: the spacecraft's residual magnetic moment.
 
     Typical CubeSat residual dipoles are 1e-3…1e-2 A·m² per axis (harness loops, magnetic
     parts); a permanent magnet of a passive magnetic system is the same model, larger.
@@ -83,7 +83,7 @@ class AbstractMagneticTorque(AbstractTorque):
 
 
 class ResidualDipoleTorque(AbstractMagneticTorque):
-    """Torque ``m × B`` [N·m] of a constant residual dipole ``m`` (SPEC §4), body axes.
+    """Torque ``m × B`` [N·m] of a constant residual dipole ``m``, body axes.
 
     Attributes:
         dipole_A_m2: (3,) dipole in body axes [A·m²] (array leaf; see :class:`ResidualDipole`).
@@ -103,7 +103,7 @@ class ResidualDipoleTorque(AbstractMagneticTorque):
 
 
 class CoilTorque(AbstractMagneticTorque):
-    """Torque ``m_c × B`` [N·m] of the magnetorquer coils carrying the dipole ``m_c`` (SPEC §4, §7).
+    """Torque ``m_c × B`` [N·m] of the magnetorquer coils carrying the dipole ``m_c``.
 
     The B-dot loop (:func:`aerostab.detumbling.simulate_detumbling`) builds one per control interval
     with the dipole it holds; zero between control intervals.

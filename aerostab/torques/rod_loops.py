@@ -16,7 +16,7 @@ class RodLoop(NamedTuple):
     source: str
 
 
-#: Named loop presets (SPEC §7: "rod parameters from published CubeSat rod designs").
+#: Named loop presets, each from a published CubeSat rod design (``source``).
 ROD_LOOPS = {
     "hymu80_apparent": RodLoop(
         coercive_force_A_m=12.0,

@@ -1,6 +1,7 @@
-"""Aerodynamic torque with a sinusoidal moment characteristic (paper eqs. (3), (7); SPEC §4, §6).
+"""Aerodynamic torque with a sinusoidal moment characteristic (paper eqs. (3), (7);
+``docs/models.md#torques``).
 
-The analytic laws of SPEC §6 replace the box's characteristic (1) by ``M_α = m0·k·sin α``
+The analytic laws (``docs/models.md#analytic-laws``) replace the box's characteristic (1) by ``M_α = m0·k·sin α``
 (``k = m_nk`` for (7), ``a_nk`` for (3)); this torque lets the spatial integrator run that
 model, so the laws can be checked against numerics.
 

@@ -1,4 +1,5 @@
-"""Study kind ``critical_rates``: the critical roll rates of the resonances versus altitude (SPEC §6, §9 item 5b).
+"""Study kind ``critical_rates``: the critical roll rates of the resonances versus altitude (paper Fig. 5;
+``docs/models.md#resonances``).
 
 For the study's spacecraft and each altitude H of the grid:
 ``q(H) = ρ(H) V(H)²/2`` (circular orbit, atmosphere at rest), ``m0 = −Δx c0 S q/J_n`` (1),
@@ -81,7 +82,7 @@ OUTPUTS_DOC = """\
 
 
 class CriticalSection(Section):
-    """Altitudes of the critical-rate curves ω_xkr(H) (SPEC §6, paper eqs. (19)-(21))."""
+    """Altitudes of the critical-rate curves ω_xkr(H) (paper eqs. (19)-(21))."""
 
     altitudes_km: ValuesOrRange = option(
         default_factory=lambda: {"min": 200.0, "max": 300.0, "step": 1.0},

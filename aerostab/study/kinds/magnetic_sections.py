@@ -37,7 +37,7 @@ DEFAULT_RATE_THRESHOLD_DEG_S = 2.0
 
 
 class BdotSection(Section):
-    """The B-dot law (24), (25) and its cyclogram Δm → Δc → Δctr → Δd (SPEC §7)."""
+    """The B-dot law (24), (25) and its cyclogram Δm → Δc → Δctr → Δd (``docs/models.md#magnetic-control``)."""
 
     gain: float = option(
         DEFAULT_GAIN_A_M2_S_PER_T,
@@ -67,14 +67,14 @@ class BdotSection(Section):
         ge=MIN_DELAY_S,
         le=60,
         description="Δd: wait after switch-off for the coils' field to decay before the next measurement "
-        "(at least 0.25 s, SPEC §7).",
+        "(at least 0.25 s, the paper's minimum).",
     )
     max_current_A: float = option(
         DEFAULT_CURRENT_LIMIT_A,
         gt=0,
         le=10,
         description="Per-axis coil current limit I_max; with coil_area_m2 = 0.5 m² the default gives a 0.1 A·m² "
-        "dipole per axis, mid-range of CubeSat magnetorquers (0.05-0.2 A·m², SPEC §7).",
+        "dipole per axis, mid-range of CubeSat magnetorquers (0.05-0.2 A·m²).",
     )
     coil_area_m2: float = option(
         DEFAULT_COIL_AREA_M2,
@@ -89,7 +89,7 @@ class BdotSection(Section):
 
 
 class ControlSection(Section):
-    """Magnetic attitude control (SPEC §7): the B-dot law with its cyclogram, or none."""
+    """Magnetic attitude control: the B-dot law with its cyclogram, or none."""
 
     mode: Literal["bdot", "none"] = option(
         "bdot",
@@ -100,7 +100,7 @@ class ControlSection(Section):
 
 
 class MagnetometerSection(Section):
-    """The three-axis magnetometer (SPEC §7, the paper's values): quantised, clipped B + bias + coils' field + noise."""
+    """The three-axis magnetometer (the paper's values): quantised, clipped B + bias + coils' field + noise."""
 
     noise_std_nT: float = option(
         DEFAULT_NOISE_STD_T * 1e9, ge=0, le=1e6, description="σ_B, white Gaussian noise per axis and sample."
@@ -136,7 +136,7 @@ RodAxis = Literal["x", "y", "z"]
 
 
 class RodsSection(Section):
-    """Hysteresis rods (SPEC §7), acting when `hysteresis_rods` is in environment.torques."""
+    """Hysteresis rods ([docs/models.md](models.md#torques)), acting when `environment.torques` lists them."""
 
     loop_model: Literal["parallelogram", "flatley_henretty"] = option(
         "parallelogram",

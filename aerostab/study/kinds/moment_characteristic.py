@@ -1,4 +1,5 @@
-"""Study kind ``moment_characteristic``: the aerodynamic moment of the box and its reduced forms (SPEC §4, §9 item 1).
+"""Study kind ``moment_characteristic``: the aerodynamic moment of the box and its reduced forms (1)-(7)
+(``docs/models.md#torques``).
 
 For each side-face ratio ``k_s`` the kind tabulates, over α ∈ [0°, 180°], the moment
 characteristics of :mod:`aerostab.analytic.moment` divided by ``|m0|`` (so they are
@@ -83,7 +84,7 @@ def k_s_key(k_s: float) -> str:
 
 
 class MomentSection(Section):
-    """Side-face ratios and the α grid of the moment characteristics (SPEC §4)."""
+    """Side-face ratios and the α grid of the moment characteristics."""
 
     k_s: list[float] = option(
         default_factory=lambda: [1.0, 2.0, 3.0],

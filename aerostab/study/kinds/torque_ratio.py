@@ -1,4 +1,5 @@
-"""Study kind ``torque_ratio``: largest aerodynamic over largest gravity-gradient moment (SPEC §6, §9 item 3).
+"""Study kind ``torque_ratio``: largest aerodynamic over largest gravity-gradient moment (paper Fig. 2;
+``docs/models.md#analytic-laws``).
 
 ``ratio = max M_a / max M_g``, both maxima over the attitude
 (:func:`aerostab.analytic.scaling.max_aero_to_max_gravity_ratio`): the aerodynamic moment of
