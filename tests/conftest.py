@@ -1,5 +1,5 @@
 """Test set-up: the CPU backend as the CLI configures it (one device here), 64-bit floats first
-thing (STYLE idiom 6), a persistent JIT cache for speed."""
+thing (aerostab needs float64 everywhere), a persistent JIT cache for speed."""
 
 import os
 

@@ -1,7 +1,7 @@
 """Laws (11), (12) of α_max against a Monte Carlo of the planar model (8) integrated numerically
 (independent numpy RK4, turning point located per draw), with a one-sample KS test on the draws
 that do not tumble and a binomial test of the tumbling fraction against 1 − F(π); quantile ∘ CDF
-= identity; density = dF/dα by central differences (SPEC §6, §8)."""
+= identity; density = dF/dα by central differences (docs/models.md#analytic-laws)."""
 
 import numpy as np
 import pytest

@@ -1,5 +1,5 @@
 """Moment characteristics (1)-(7): fitted coefficients against SciPy quadrature and the closed forms,
-the |sin φ| + |cos φ| approximation against a dense grid, the reduced forms against (1) (SPEC §4)."""
+the |sin φ| + |cos φ| approximation against a dense grid, the reduced forms against (1) (docs/models.md#torques)."""
 
 import numpy as np
 import pytest

@@ -1,6 +1,7 @@
 """Planar model (8): α_max (10) against SciPy DOP853 integration of (8) to the turning point, the
 c → 0 limit without cancellation (against 60-digit decimal arithmetic), the tumbling threshold,
-and gradients with respect to Δx and J_n against central finite differences (SPEC §5)."""
+and gradients with respect to Δx and J_n against central finite differences
+(docs/models.md#equations-of-motion)."""
 
 from decimal import Decimal, getcontext
 
@@ -160,7 +161,7 @@ def test_gradients_wrt_margin_and_inertia(law):
 
 
 def test_laws_compile_once_for_new_values():
-    """Values change, shapes don't: one trace for many (a, c, α0, σ) (STYLE idiom 4)."""
+    """Values change, shapes don't: one trace for many (a, c, α0, σ): sweeps reuse one compiled function."""
     import equinox as eqx
 
     @eqx.filter_jit

@@ -3,7 +3,7 @@ resonance relation (17); and they agree with a numerical root of m ω − n λ =
 
 Which R, G: (15), (16) are the α → 0 forms, where only the *sign* of R − G enters (through
 sign(R − G) in (15)); R = J̄x ω_x. The relations ω = −4λ, ω = 2λ, ω = 4λ are met in direct
-precession (G > R: sign(R − G) = −1), 3ω = 4λ in reverse precession (R > G: +1), SPEC §6.
+precession (G > R: sign(R − G) = −1), 3ω = 4λ in reverse precession (R > G: +1), docs/models.md#resonances.
 """
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Scaling relations, the moment ratio map (paper Fig. 2) and orbit decay (SPEC §2, §6).
+"""Scaling relations, the moment ratio map (paper Fig. 2) and orbit decay (docs/models.md#analytic-laws).
 
 - the aerodynamic/gravity-gradient ratio against a brute-force maximisation of the engine's box
   torque (AerodynamicTorque) over an (α, φ) grid, refined by Nelder–Mead, and of the engine's

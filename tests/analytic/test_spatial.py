@@ -1,4 +1,4 @@
-"""Spatial laws (13)-(16) against the spatial integrator (SPEC §6).
+"""Spatial laws (13)-(16) against the spatial integrator (docs/models.md#analytic-laws).
 
 Model: SamSat-QB50 (J_y = J_z) with the sinusoidal aerodynamic torque (7) only
 (``SinusoidalAerodynamicTorque(m_nk)``), no co-rotation, no decay, inertial initial rates.
@@ -176,7 +176,7 @@ def test_small_k_solution_14(isolated_runs):
 
 
 def test_momentum_projections_are_the_integrals(isolated_runs):
-    """G = (Jω)·ê/J_n (SPEC §3) and R, G stay constant along the motion with the flow fixed."""
+    """G = (Jω)·ê/J_n (docs/models.md#analytic-laws) and R, G stay constant along the motion with the flow fixed."""
     model, times, runs = isolated_runs
     run = runs["large-amplitude"]
     states = run["states"][::500]

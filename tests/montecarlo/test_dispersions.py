@@ -1,4 +1,5 @@
-"""Tip-off laws against scipy.stats, and the reproducibility of realisation keys (STYLE idioms 5, 11)."""
+"""Tip-off laws against scipy.stats, and the reproducibility of realisation keys: realisation i
+depends only on (seed, stream, i) (docs/models.md#monte-carlo-conventions)."""
 
 import math
 

@@ -1,4 +1,5 @@
-"""Ensemble statistics against scipy.stats, brute force and coverage by simulation (STYLE idiom 11)."""
+"""Ensemble statistics against scipy.stats, brute force and coverage by simulation (each statistic
+against something independent)."""
 
 import math
 

@@ -1,11 +1,11 @@
 """An independent numpy model of the spatial motion, for checking the JAX engine against SciPy.
 
 Nothing here calls aerostab's physics: the orbit geometry, the flow, the GOST density, the
-torques and Euler's equations are written again from SPEC §2-§5 and the frame description in
+torques and Euler's equations are written again from docs/models.md and the frame description in
 the docstring of ``aerostab/environment/orbit.py``, with a *different* attitude
 representation (the rotation matrix ``C_NB``, integrated as ``dC/dt = C [ω×]``) so that a
-quaternion-convention mistake in the engine cannot cancel out. The constants are the SPEC's
-values, written literally.
+quaternion-convention mistake in the engine cannot cancel out. The constants are those of
+docs/models.md#orbit-and-atmosphere, written literally.
 """
 
 import math
@@ -15,8 +15,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-MU_M3_S2 = 3.986004418e14  # SPEC §2
-EARTH_RADIUS_M = 6371.0e3  # SPEC §2 (the paper's R3)
+MU_M3_S2 = 3.986004418e14  # docs/models.md#orbit-and-atmosphere
+EARTH_RADIUS_M = 6371.0e3  # the paper's R3
 EARTH_ROTATION_RAD_S = 7.292115e-5
 GOST_CSV = Path(__file__).resolve().parents[2] / "aerostab" / "data" / "gost4401_81_density.csv"
 
@@ -34,7 +34,7 @@ _LOG_RHO = np.log(_RHO)
 
 
 def gost_density(altitude_m):
-    """Log-linear interpolation between the two neighbouring table nodes (SPEC §2)."""
+    """Log-linear interpolation between the two neighbouring table nodes."""
     i = int(np.searchsorted(_ALT_M, altitude_m, side="right") - 1)
     i = min(max(i, 0), len(_ALT_M) - 2)
     w = (altitude_m - _ALT_M[i]) / (_ALT_M[i + 1] - _ALT_M[i])

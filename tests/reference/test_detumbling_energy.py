@@ -1,7 +1,7 @@
 """Energy bookkeeping of the B-dot loop and of hysteresis rods against an independent numpy/SciPy model.
 
 Torque-free apart from the magnetic torque, Euler's equation gives ``dT/dt = ω·M``; for a dipole
-``M·ω = (m × B)·ω = m·(B × ω)``. The reference here is written from SPEC §2, §4, §7 with numpy:
+``M·ω = (m × B)·ω = m·(B × ω)``. The reference here is written from docs/models.md with numpy:
 the tilted dipole ``B = (μ0/4π)(3 r̂(m_E·r̂) − m_E)/r³`` in the Earth-fixed frame turned by
 ``θ_G0 + ω_E t``, the circular orbit, Euler's equations and the quaternion kinematics, integrated
 by SciPy's DOP853 (rtol 1e-11) with the power ``m·(B × ω)`` as an extra state; the B-dot dipole is
@@ -33,7 +33,7 @@ J = np.asarray(SPACECRAFT.inertia_kg_m2)
 J_INV = np.linalg.inv(J)
 ORBIT = CircularOrbit(400e3, math.radians(51.6), 0.3)
 DIPOLE = TiltedDipole.from_igrf(2025.0)
-MU, RE = 3.986004418e14, 6371.0e3  # SPEC §2
+MU, RE = 3.986004418e14, 6371.0e3  # docs/models.md#orbit-and-atmosphere
 RADIUS = RE + float(ORBIT.altitude_m)
 ORBITAL_RATE = math.sqrt(MU / RADIUS**3)
 GAIN = 1e4  # A·m²·s/T: saturates (0.1 A·m² per axis) at these rates
@@ -71,7 +71,7 @@ def position_N(u):
 
 
 def field_N(t, r_N):
-    """Tilted dipole (SPEC §2) in the Earth-fixed frame turned by θ = θ_G0 + ω_E t, inertial components."""
+    """Tilted dipole in the Earth-fixed frame turned by θ = θ_G0 + ω_E t, inertial components."""
     theta = float(DIPOLE.gmst_at_epoch_rad) + float(DIPOLE.earth_rotation_rate_rad_s) * t
     c, s = np.cos(theta), np.sin(theta)
     r3 = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -199,7 +199,7 @@ def test_bdot_energy_bookkeeping_against_reference(case):
 
 def test_hysteresis_rods_alone_damp_and_lose_the_work_of_their_torque():
     """Rods alone from 0.5 °/s: |ω| falls, and ΔT equals ∫ M_rod·ω dt with M_rod from a numpy
-    parallelogram-rod model (SPEC §7 with tanh saturation and the tanh sign) on the recorded states."""
+    parallelogram-rod model (the paper's, with tanh saturation and the tanh sign) on the recorded states."""
     rod = HysteresisRod([0.0, 1.0, 0.0])
     rods = HysteresisRods.along_axes(rod, [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], rods_per_axis=2)
     model = A.AttitudeModel(SPACECRAFT, Environment(ORBIT, magnetic_field=DIPOLE), (HysteresisTorque(rods),))

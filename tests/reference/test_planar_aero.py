@@ -1,4 +1,4 @@
-"""Planar limit of the spatial model (SPEC §4-§5): α_max against the energy integral of moment
+"""Planar limit of the spatial model (docs/models.md#equations-of-motion): α_max against the energy integral of moment
 (1), and the order of the crossing-locating integrator against that exact reference.
 
 Set-up: body z on the orbit normal (``initial_state`` with plane angle 0), a pitch rate only
@@ -62,7 +62,7 @@ def setup():
             for a0, rate in CASES
         ]
     )
-    # the reference, from SPEC §1-§4 only: m0 = −Δx c0 S q / J_n, q = ρ V²/2, V = sqrt(μ/(R_E+H))
+    # the reference, from the formulas of docs/models.md only: m0 = −Δx c0 S q / J_n, q = ρ V²/2, V = sqrt(μ/(R_E+H))
     speed = np.sqrt(MU_M3_S2 / (EARTH_RADIUS_M + ALTITUDE_M))
     q = 0.5 * gost_density(ALTITUDE_M) * speed**2
     m0 = -0.055 * 2.2 * (0.1 * 0.1) * q / 0.012

@@ -1,5 +1,5 @@
 """Torque-free rigid body (``torques=()``): conservation laws, convergence order against SciPy
-DOP853, and the closed-form solution of the axisymmetric top (SPEC §5)."""
+DOP853, and the closed-form solution of the axisymmetric top (docs/models.md#equations-of-motion)."""
 
 import equinox as eqx
 import numpy as np

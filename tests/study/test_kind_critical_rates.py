@@ -27,7 +27,7 @@ RELATIONS = ("omega=-4lambda", "3omega=4lambda", "omega=2lambda", "omega=4lambda
 
 
 def expected_rates_deg_s(altitude_km, dx=0.05, jx=0.005, jn=0.025, l=0.3, b=0.1, c0=2.2):
-    """(19)-(21) from SPEC §6 with numpy: q(H), m0 = −Δx c0 S q/J_n, m_nk = 4/(3π) + 8 k_s/(3π)."""
+    """(19)-(21) from docs/models.md#resonances with numpy: q(H), m0 = −Δx c0 S q/J_n, m_nk = 4/(3π) + 8 k_s/(3π)."""
     h = np.asarray(altitude_km, dtype=float) * 1e3
     q = 0.5 * RHO0 * np.exp(-(h - H0) / HS) * MU / (RE + h)
     m0 = -dx * c0 * b * b * q / jn

@@ -38,13 +38,13 @@ def q_of(altitude_km):
     return 0.5 * RHO0 * np.exp(-(h - H0) / HS) * MU / (RE + h)
 
 
-def d_rayleigh(sigma_deg_s, p_star, alpha_star_deg, alpha0_deg, q, c0=2.2):  # SPEC (22)
+def d_rayleigh(sigma_deg_s, p_star, alpha_star_deg, alpha0_deg, q, c0=2.2):  # paper eq. (22)
     sigma = np.radians(sigma_deg_s)
     gap = np.cos(np.radians(alpha_star_deg)) - np.cos(np.radians(alpha0_deg))
     return np.pi * sigma**2 * np.log(1 - p_star) / (4 * c0 * gap * q)
 
 
-def d_uniform(max_deg_s, p_star, alpha_star_deg, alpha0_deg, q, c0=2.2):  # SPEC (23)
+def d_uniform(max_deg_s, p_star, alpha_star_deg, alpha0_deg, q, c0=2.2):  # paper eq. (23)
     gap = np.cos(np.radians(alpha0_deg)) - np.cos(np.radians(alpha_star_deg))
     return np.pi * (np.radians(max_deg_s) * p_star) ** 2 / (8 * c0 * gap * q)
 

@@ -1,4 +1,5 @@
-"""Kind ``moment_characteristic`` end to end: curves and fitted coefficients against numpy from SPEC §4."""
+"""Kind ``moment_characteristic`` end to end: curves and fitted coefficients against numpy from
+docs/models.md#torques."""
 
 import json
 import math
@@ -17,7 +18,7 @@ STUDY = {
 }
 
 
-def _spatial(alpha, phi, k_s):  # SPEC (1) divided by |m0| (m0 < 0)
+def _spatial(alpha, phi, k_s):  # paper eq. (1) divided by |m0| (m0 < 0)
     return -(np.abs(np.cos(alpha)) + k_s * np.sin(alpha) * (np.abs(np.sin(phi)) + np.abs(np.cos(phi)))) * np.sin(alpha)
 
 

@@ -39,7 +39,7 @@ def flow(altitude_km):
 
 
 def brute_force_ratio(dx, size, inertia, altitude_km, c0=2.2):
-    """max |M_aero| / max |M_gg| over a grid of attitudes, from the torque formulas of SPEC §4."""
+    """max |M_aero| / max |M_gg| over a grid of attitudes, from the torque formulas of docs/models.md#torques."""
     q, omega = flow(altitude_km)
     alpha, phi = np.meshgrid(np.radians(np.linspace(0, 180, 1801)), np.radians(np.arange(0, 360, 1.0)))
     e = np.stack([np.cos(alpha), np.sin(alpha) * np.sin(phi), np.sin(alpha) * np.cos(phi)], axis=-1)

@@ -21,7 +21,7 @@ def test_section_defaults():
     assert orbit.mu_m3_s2 == 3.986004418e14 and orbit.earth_radius_km == 6371.0
     environment = EnvironmentSection()
     assert environment.atmosphere == "gost4401-81"
-    assert environment.corotation is True  # SPEC §3: co-rotating atmosphere by default
+    assert environment.corotation is True  # docs/models.md#orbit-and-atmosphere: co-rotating atmosphere by default
     assert environment.torques == ["aerodynamic", "gravity_gradient"]
     initial = InitialSection()
     assert initial.alpha0_deg == 0.0 and initial.plane_angle_deg == 0.0

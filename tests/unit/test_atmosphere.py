@@ -1,4 +1,5 @@
-"""Atmosphere models (SPEC §2) against the CSV tables read with numpy and the exponential formula."""
+"""Atmosphere models (docs/models.md#orbit-and-atmosphere) against the CSV tables read with numpy and
+the exponential formula."""
 
 from pathlib import Path
 

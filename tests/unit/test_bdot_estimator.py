@@ -1,4 +1,4 @@
-"""The B-dot building blocks (SPEC §7) against independent references.
+"""The B-dot building blocks (docs/models.md#magnetic-control) against independent references.
 
 - LSQ quadratic derivative: exact derivative of quadratics; numpy.polyfit on the same samples;
   for a sinusoid, the continuous-limit bias in closed form (Legendre projection, spherical

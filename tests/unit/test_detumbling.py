@@ -1,5 +1,6 @@
-"""The B-dot closed loop (SPEC §7): field wiring, hybrid stepping, step-size study, vmap, gradients,
-metrics — each against something independent (numpy/SciPy, conservation laws, finite differences).
+"""The B-dot closed loop (docs/models.md#magnetic-control): field wiring, hybrid stepping, step-size
+study, vmap, gradients, metrics — each against something independent (numpy/SciPy, conservation
+laws, finite differences).
 
 The energy bookkeeping against an independent SciPy integration is in
 ``tests/reference/test_detumbling_energy.py``.

@@ -1,5 +1,5 @@
-"""Right-hand side, initial state, angles and the planar model (SPEC §3, §5, §8), each against a
-numpy computation written here from the SPEC (rotation matrices via SciPy)."""
+"""Right-hand side, initial state, angles and the planar model (docs/models.md#equations-of-motion),
+each against a numpy computation written here from the formulas of docs/models.md (rotation matrices via SciPy)."""
 
 import jax
 import jax.numpy as jnp
@@ -12,7 +12,7 @@ import aerostab as A
 from aerostab.dynamics import rhs
 from aerostab.environment import CircularOrbit, Environment
 
-MU, RE, WE = 3.986004418e14, 6371.0e3, 7.292115e-5  # SPEC §2
+MU, RE, WE = 3.986004418e14, 6371.0e3, 7.292115e-5  # docs/models.md#orbit-and-atmosphere
 rng = np.random.default_rng(5)
 rhs_jit = jax.jit(rhs)
 
@@ -27,7 +27,8 @@ def quaternion_of(C_NB_matrix):
 
 
 def orbit_vectors(orbit, u):
-    """(r, v, v_rel, normal) in inertial axes from SPEC §2 and the orbit.py frame description."""
+    """(r, v, v_rel, normal) in inertial axes from docs/models.md#orbit-and-atmosphere and the orbit.py
+    frame description."""
     i, raan, h = float(orbit.inclination_rad), float(orbit.raan_rad), float(orbit.altitude_m)
     node = np.array([np.cos(raan), np.sin(raan), 0.0])
     normal = np.array([np.sin(i) * np.sin(raan), -np.sin(i) * np.cos(raan), np.cos(i)])
@@ -129,7 +130,7 @@ def test_angle_of_attack_and_spin_convention():
 
 
 def test_rhs_against_numpy_euler_equations():
-    """dq/dt, dω/dt = J⁻¹(M − ω × Jω) with M from the SPEC formulas, for a full inertia tensor."""
+    """dq/dt, dω/dt = J⁻¹(M − ω × Jω) with M from the formulas of docs/models.md#torques, for a full inertia tensor."""
     inertia = np.array([[0.004, 2e-4, -1e-4], [2e-4, 0.011, 3e-4], [-1e-4, 3e-4, 0.013]])
     sc = A.Spacecraft((0.3, 0.1, 0.1), 2.0, inertia, 0.05)
     for corotation in (False, True):
@@ -229,7 +230,7 @@ def planar_reference(a, c, alpha0, rate0, t_eval):
 
 
 def alpha_max_formula_10(a, c, alpha0, rate0):
-    """(10), and its c → 0 limit, from SPEC §5 (written here, not taken from aerostab.analytic)."""
+    """(10), and its c → 0 limit, from docs/models.md#analytic-laws (written here, not taken from aerostab.analytic)."""
     if c == 0:
         return np.arccos(np.cos(alpha0) - rate0**2 / (2 * abs(a)))
     k = a / (2 * c)

@@ -1,4 +1,4 @@
-"""Geomagnetic field models (SPEC §2): tilted dipole and IGRF, in the inertial frame N.
+"""Geomagnetic field models (docs/models.md#orbit-and-atmosphere): tilted dipole and IGRF, in the inertial frame N.
 
 Independent references: ppigrf 2.1.0 (``igrf_gc``, its own numpy evaluation of the same
 IGRF-14 file), scipy's associated Legendre functions, a numpy closed-form dipole, Meeus's

@@ -1,4 +1,4 @@
-"""Hysteresis rods (SPEC §7) against independent references.
+"""Hysteresis rods (docs/models.md#torques) against independent references.
 
 - loop area = dissipated energy: the closed forms of ``cycle_energy_J`` against a SciPy quadrature
   of the two branches (written here in numpy, the demagnetised one by ``brentq``), and against the
@@ -29,7 +29,7 @@ from aerostab.torques.hysteresis import (
     prolate_spheroid_demagnetising_factor,
 )
 
-MU0 = 1.2566e-6  # the paper's μ0 (SPEC §7), written out: the references do not read the library's constant
+MU0 = 1.2566e-6  # the paper's μ0, written out: the references do not read the library's constant
 B0 = 3.0e-5  # [T] a LEO field magnitude
 PERIOD = 600.0  # [s] one field cycle (a slow 0.6 °/s tumble: Ḃ_max ≈ 3e-7 T/s)
 APPARENT, BULK = ROD_LOOPS["hymu80_apparent"], ROD_LOOPS["hymu80_bulk"]
@@ -262,7 +262,7 @@ def test_smoothed_sign_is_the_hard_model_away_from_reversals(name):
 
 
 def test_paper_formula_literally():
-    """m = (μVB_r/(μ0H_c))(B_τ/μ0 − H_c sign Ḃ_τ) n (SPEC §7) for the unsaturated rod, hard-sign limit."""
+    """m = (μVB_r/(μ0H_c))(B_τ/μ0 − H_c sign Ḃ_τ) n (the paper's formula) for the unsaturated rod, hard-sign limit."""
     mu, volume, Br, Hc = 3.0, 2.0e-7, 0.01, 5.0
     axis = np.array([1.0, 2.0, 2.0]) / 3.0
     rod = HysteresisRod(axis * 7.0, volume, mu, Br, Hc, saturation_T=None)  # the axis is normalised

@@ -1,4 +1,4 @@
-"""Magnetic torque m × B (SPEC §4) against numpy's cross product; the residual dipole."""
+"""Magnetic torque m × B (docs/models.md#torques) against numpy's cross product; the residual dipole."""
 
 import jax
 import jax.numpy as jnp

@@ -1,4 +1,4 @@
-"""Magnetometer model (SPEC §7): range clipping, 150 nT quantisation, 1500 nT noise, bias, keys,
+"""Magnetometer model (docs/models.md#magnetic-control): range clipping, 150 nT quantisation, 1500 nT noise, bias, keys,
 coil pollution and its decay, gradients of the straight-through quantiser."""
 
 import jax

@@ -1,4 +1,5 @@
-"""Circular orbit and orbital frame (SPEC §2-§3; frames in the docstring of environment/orbit.py)."""
+"""Circular orbit and orbital frame (docs/models.md#orbit-and-atmosphere; frames in the docstring of
+environment/orbit.py)."""
 
 import jax
 import numpy as np
@@ -6,7 +7,7 @@ import pytest
 
 from aerostab.environment import CircularOrbit, Environment, sample_environment
 
-MU, RE, WE = 3.986004418e14, 6371.0e3, 7.292115e-5  # SPEC §2 values, written out
+MU, RE, WE = 3.986004418e14, 6371.0e3, 7.292115e-5  # docs/models.md values, written out
 
 
 def orbits():

@@ -1,4 +1,4 @@
-"""Spacecraft geometry, presets and validation (SPEC §1)."""
+"""Spacecraft geometry, presets and validation (docs/models.md#spacecraft-and-frames)."""
 
 import numpy as np
 import pytest

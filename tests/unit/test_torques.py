@@ -1,5 +1,5 @@
 """Aerodynamic torque = moment characteristic (1); projected area against the box's shadow;
-gravity gradient against its in-plane law and its potential (SPEC §4)."""
+gravity gradient against its in-plane law and its potential (docs/models.md#torques)."""
 
 import jax.numpy as jnp
 import numpy as np
@@ -32,7 +32,7 @@ def sample(flow_B, radius_B=(0.0, 1.0, 0.0), q=Q_PA, face_signs=None):
 
 
 def flow(alpha, phi):
-    """ê = (cos α, sin α sin φ, sin α cos φ) (SPEC §3)."""
+    """ê = (cos α, sin α sin φ, sin α cos φ) (docs/models.md#spacecraft-and-frames)."""
     return np.array([np.cos(alpha), np.sin(alpha) * np.sin(phi), np.sin(alpha) * np.cos(phi)])
 
 
@@ -90,7 +90,7 @@ def test_projected_area_is_the_shadow(size):
         e = flow(alpha, phi)
         area = float(projected_area_m2(sc, jnp.asarray(e)))
         assert area == pytest.approx(shadow_area(np.asarray(size), e), rel=1e-12)
-        if size[1] == size[2]:  # SPEC §2: A = S(|cos α| + k_s sin α (|sin φ| + |cos φ|))
+        if size[1] == size[2]:  # docs/models.md#orbit-and-atmosphere: A = S(|cos α| + k_s sin α (|sin φ| + |cos φ|))
             S, ks = size[1] * size[2], size[0] / size[1]
             assert area == pytest.approx(
                 S * (abs(np.cos(alpha)) + ks * np.sin(alpha) * (abs(np.sin(phi)) + abs(np.cos(phi)))), rel=1e-13
