@@ -290,3 +290,14 @@ def circular_flow(atmosphere_section, altitudes_km, mu_m3_s2=None, earth_radius_
         orbital_rate_rad_s=np.asarray(rate),
         dynamic_pressure_Pa=np.asarray(pressure),
     )
+
+
+def orbit_flow(study) -> dict[str, np.ndarray]:
+    """:func:`circular_flow` at a case's own orbit (``orbit.altitude_km``, its μ and R_E): arrays of one value."""
+    orbit = study.orbit
+    return circular_flow(
+        study.environment.atmosphere,
+        [orbit.altitude_km],
+        mu_m3_s2=orbit.mu_m3_s2,
+        earth_radius_m=orbit.earth_radius_km * 1e3,
+    )

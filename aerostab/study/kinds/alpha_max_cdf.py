@@ -119,18 +119,13 @@ def analytic_law(study) -> dict | None:
     """Coefficients of the planar law of a case and its CDF (a callable of α_max [rad]); None for law none."""
     from aerostab.analytic.moment import fit_coefficient_a_nk, moment_coefficient_m0
     from aerostab.analytic.planar import coefficient_c
-    from aerostab.study.build import box_parameters, circular_flow
+    from aerostab.study.build import box_parameters, orbit_flow
 
     law = study.analytic.law
     if law == "none":
         return None
     box = box_parameters(study.spacecraft)
-    flow = circular_flow(
-        study.environment.atmosphere,
-        [study.orbit.altitude_km],
-        mu_m3_s2=study.orbit.mu_m3_s2,
-        earth_radius_m=study.orbit.earth_radius_km * 1e3,
-    )
+    flow = orbit_flow(study)
     q = float(flow["dynamic_pressure_Pa"][0])
     m0 = moment_coefficient_m0(
         box["cp_offset_m"], box["drag_coefficient"], box["reference_area_m2"], box["transverse_inertia_kg_m2"], q

@@ -187,42 +187,18 @@ class BdotKind(StudyKind):
         return detumbling_size(cases)
 
     def run(self, cases, context: RunContext) -> KindOutputs:
-        from aerostab.study.kinds.magnetic import (
-            case_entry,
-            cases_table,
-            run_detumbling_cases,
-            samples,
-            time_series_table,
-        )
+        from aerostab.study.kinds.magnetic import case_entry, detumbling_outputs, run_detumbling_cases
 
         runs = run_detumbling_cases(cases, context, self.name)
         entries = [case_entry(run) for run in runs]
         recommended = recommended_cyclograms(entries)
-        first = cases[0].study
-        threshold = first.detumbling.rate_threshold_deg_s
+        threshold = cases[0].study.detumbling.rate_threshold_deg_s
         horizons = sorted({case.study.simulation.horizon_s for case in cases})
         horizon_text = f"{horizons[0]:g} s" if len(horizons) == 1 else f"{horizons[0]:g} to {horizons[-1]:g} s"
         markdown = damping_table_markdown(entries, recommended, threshold, horizon_text)
         (context.out_dir / "damping_table.md").write_text(markdown, encoding="utf-8")
-        sampled = samples(runs)
-        return KindOutputs(
-            summary=dict(
-                n_cases=len(entries),
-                rate_threshold_deg_s=threshold,
-                damped_cases=sum(e["damping_time_s"] is not None for e in entries),
-                spun_up_cases=sum(e["spun_up"] for e in entries),
-                cases=entries,
-                recommended=recommended,
-            ),
-            tables={
-                "damping_table.csv": damping_table(entries, recommended),
-                "detumbling_cases.csv": cases_table(entries),
-                "detumbling.csv": time_series_table(runs),
-            },
-            arrays=dict(sampled),
-            npz={"samples.npz": sampled},
-            seeds={case.label: int(case.study.montecarlo.seed) for case in cases},
-        )
+        tables = {"damping_table.csv": damping_table(entries, recommended)}
+        return detumbling_outputs(cases, runs, entries, tables, recommended=recommended)
 
     def plot(self, results_dir):
         from aerostab.plotting.detumbling import (

@@ -102,13 +102,7 @@ class HysteresisKind(StudyKind):
         return detumbling_size(cases)
 
     def run(self, cases, context: RunContext) -> KindOutputs:
-        from aerostab.study.kinds.magnetic import (
-            case_entry,
-            cases_table,
-            run_detumbling_cases,
-            samples,
-            time_series_table,
-        )
+        from aerostab.study.kinds.magnetic import case_entry, detumbling_outputs, run_detumbling_cases
 
         runs = run_detumbling_cases(cases, context, self.name)
         entries = []
@@ -131,24 +125,7 @@ class HysteresisKind(StudyKind):
         table["settling_window_s"] = np.array([e["settling_window_s"] for e in entries], dtype=float)
         table["realisations"] = np.array([e["realisations"] for e in entries])
         table["failed"] = np.array([e["failed"] for e in entries])
-        sampled = samples(runs)
-        return KindOutputs(
-            summary=dict(
-                n_cases=len(entries),
-                rate_threshold_deg_s=cases[0].study.detumbling.rate_threshold_deg_s,
-                damped_cases=sum(e["damping_time_s"] is not None for e in entries),
-                spun_up_cases=sum(e["spun_up"] for e in entries),
-                cases=entries,
-            ),
-            tables={
-                "hysteresis_cases.csv": table,
-                "detumbling_cases.csv": cases_table(entries),
-                "detumbling.csv": time_series_table(runs),
-            },
-            arrays=dict(sampled),
-            npz={"samples.npz": sampled},
-            seeds={case.label: int(case.study.montecarlo.seed) for case in cases},
-        )
+        return detumbling_outputs(cases, runs, entries, {"hysteresis_cases.csv": table})
 
     def plot(self, results_dir):
         from aerostab.plotting.detumbling import plot_hysteresis

@@ -87,6 +87,7 @@ from aerostab.study.build import (
     build_record_cyclogram,
     build_tip_off,
 )
+from aerostab.study.kinds.base import KindOutputs
 from aerostab.study.kinds.magnetic_sections import BYTES_PER_RECORD, CHUNK_MEMORY_BYTES, MAX_CHUNK_LANES, omega0_deg_s
 from aerostab.study.kinds.values import finite_or_none, nan_if_none
 
@@ -614,3 +615,23 @@ def cases_table(entries: list[dict]) -> dict[str, np.ndarray]:
         name = f"damping_q{p.split('.')[1].ljust(2, '0')}_s"
         columns[name] = np.array([nan_if_none(e["damping_time_s_quantiles"][p]) for e in entries], dtype=float)
     return columns
+
+
+def detumbling_outputs(cases, runs: list[CaseRun], entries: list[dict], tables: dict, **summary) -> KindOutputs:
+    """What both kinds return: the summary counts and entries (then the kind's ``summary`` keys), the
+    kind's ``tables`` followed by detumbling_cases.csv and detumbling.csv, samples.npz and the seeds."""
+    sampled = samples(runs)
+    return KindOutputs(
+        summary=dict(
+            n_cases=len(entries),
+            rate_threshold_deg_s=cases[0].study.detumbling.rate_threshold_deg_s,
+            damped_cases=sum(e["damping_time_s"] is not None for e in entries),
+            spun_up_cases=sum(e["spun_up"] for e in entries),
+            cases=entries,
+            **summary,
+        ),
+        tables={**tables, "detumbling_cases.csv": cases_table(entries), "detumbling.csv": time_series_table(runs)},
+        arrays=dict(sampled),
+        npz={"samples.npz": sampled},
+        seeds={case.label: int(case.study.montecarlo.seed) for case in cases},
+    )
