@@ -3,7 +3,7 @@
 Case: ``samsat-qb50`` on a circular 400 km, 51.6° orbit (atmosphere co-rotating, GOST 4401-81),
 IGRF-14 to degree 13 at epoch 2025.5 (``--field dipole`` for the tilted dipole), aerodynamic +
 gravity-gradient torques, B-dot (gain 2·10⁴ A·m²·s/T, 0.1 A·m² per axis, hard clip), cyclogram
-Δm = 0.1 s, Δc = 0.05 s, Δctr = 0.3 s, Δd = 0.25 s (short intervals for 90 °/s, SPEC §7), the
+Δm = 0.1 s, Δc = 0.05 s, Δctr = 0.3 s, Δd = 0.25 s (short intervals for 90 °/s, docs/models.md#magnetic-control), the
 paper's magnetometer with noise (``sensor_noise`` stream), default RK4 steps
 (:class:`aerostab.detumbling.DetumblingSteps`). Each realisation starts at 90 °/s about a uniformly
 random body direction (``tip_off`` stream), body x along the flow. One record every

@@ -1,4 +1,4 @@
-# B-dot damping from 10 and from 90 deg/s (SPEC §7, §9 item 8; the paper's Figs. 10 and 12).
+# B-dot damping from 10 and from 90 deg/s (docs/models.md#magnetic-control; the paper's Figs. 10 and 12).
 #
 # SamSat-QB50 tumbling about body z at 10 deg/s and at 90 deg/s (inertial), a short cyclogram that
 # works at both rates (dt_measure = 0.5 s, dt_compute = 0.1 s, dt_control = 0.5 s, dt_delay = 0.25 s),

@@ -1,4 +1,4 @@
-# B-dot detumbling: damping time against the initial rate for a grid of cyclograms (SPEC §7, §9 item 8;
+# B-dot detumbling: damping time against the initial rate for a grid of cyclograms (docs/models.md#magnetic-control;
 # the paper's Figs. 10, 12 and its table of recommended (dt_measure, dt_control) per rate).
 #
 # SamSat-QB50 (3U preset, J = 0.0033, 0.012, 0.012 kg m^2) tumbling about body z (a transverse axis,

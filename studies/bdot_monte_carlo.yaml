@@ -1,4 +1,4 @@
-# Monte Carlo of the B-dot damping time over random tip-off directions (SPEC §7, §8, §9 item 8).
+# Monte Carlo of the B-dot damping time over random tip-off directions (docs/models.md#magnetic-control, docs/models.md#monte-carlo-conventions).
 #
 # |omega0| = 30 deg/s about a direction drawn uniformly on the unit sphere per realisation (stream
 # tip_off), with the magnetometer noise drawn per realisation (stream sensor_noise): the damping time

@@ -1,4 +1,4 @@
-# B-dot with a wrongly chosen cyclogram spins the satellite up (SPEC §7, §9 item 8).
+# B-dot with a wrongly chosen cyclogram spins the satellite up (docs/models.md#magnetic-control).
 #
 # The paper's wrong cyclogram, dt_measure = 3 s and dt_control = 5 s, at 40 and 50 deg/s over three
 # orbits, beside a short one (dt_measure = 0.5 s, dt_control = 0.5 s) from the same rates. At 40 deg/s

@@ -1,4 +1,4 @@
-# Ballistic coefficient and orbit decay (SPEC §2, §9 item 2; paper Fig. 1).
+# Ballistic coefficient and orbit decay (docs/models.md#orbit-and-atmosphere; paper Fig. 1).
 #
 # The three satellites of the first Vostochny launch (28 April 2016), from the same 486 km
 # circular orbit over 22 months (670 days): dh/dt = -sigma_x rho(h) sqrt(mu (R_E + h)),

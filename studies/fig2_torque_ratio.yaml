@@ -1,4 +1,4 @@
-# Aerodynamic versus gravity-gradient moment (SPEC §6, §9 item 3; paper Fig. 2).
+# Aerodynamic versus gravity-gradient moment (docs/models.md#analytic-laws; paper Fig. 2).
 #
 # ratio = max over attitude of the aerodynamic moment (1) / max over attitude of the gravity-
 # gradient moment, 3 |Jn - Jx| w_orb^2 / 2. Circular orbits, GOST 4401-81, atmosphere at rest
@@ -10,7 +10,7 @@
 # Jx = 0.0033, Jn = 0.012 kg m^2); the ratio is linear in dx/l, so the boundary ratio = 1 is
 # a curve dx/l(H). Altitudes 200-800 km.
 #
-# Cases: the two presets at their own altitudes (SPEC §9 item 3): SamSat-218D at 486 km and
+# Cases: the two presets at their own altitudes: SamSat-218D at 486 km and
 # SamSat-QB50 at 405 km, each with its own inertia and dx.
 # Run:  aerostab run studies/fig2_torque_ratio.yaml        (writes results/fig2-torque-ratio/)
 name: fig2-torque-ratio

@@ -1,4 +1,4 @@
-# Distribution of alpha_max: spatial Monte Carlo against the planar law (11) (SPEC §6, §8, §9 item 4; paper Fig. 3).
+# Distribution of alpha_max: spatial Monte Carlo against the planar law (11) (docs/models.md#analytic-laws, docs/models.md#monte-carlo-conventions; paper Fig. 3).
 #
 # SamSat-QB50 at 330 km (GOST 4401-81), alpha0 = 15 deg in the orbit plane, atmosphere at rest
 # (corotation false, as in the paper's analysis), aerodynamic + gravity-gradient torques, one

@@ -1,4 +1,4 @@
-# How alpha_max grows with the horizon (SPEC §8: the planar laws describe the first swing at
+# How alpha_max grows with the horizon (docs/models.md#monte-carlo-conventions: the planar laws describe the first swing at
 # constant H; the spatial motion keeps exchanging energy between pitch, yaw and roll).
 #
 # The Fig. 3 case with 3 sigma_x = 0.5 deg/s (studies/fig3_alpha_max_cdf.yaml), the same seed and

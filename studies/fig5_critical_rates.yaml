@@ -1,4 +1,4 @@
-# Critical roll rates of the resonances versus altitude (SPEC §6, §9 item 5b; paper Fig. 5).
+# Critical roll rates of the resonances versus altitude (docs/models.md#analytic-laws; paper Fig. 5).
 #
 # SamSat-218D (3U, Jx = 0.005, Jn = 0.025 kg m^2, dx = 0.05 m, so Jx/Jn = 0.2, k_s = 3) from
 # 200 to 300 km: omega_a(H) = sqrt(-m0(H) m_nk) with q(H) from GOST 4401-81 on a circular orbit

@@ -1,4 +1,4 @@
-# Design nomograms (SPEC §6, §9 item 6; paper Figs. 6, 7).
+# Design nomograms (docs/models.md#analytic-laws; paper Figs. 6, 7).
 #
 # The design parameter d = dx l b / Jn [m/kg] that keeps alpha_max < alpha* with probability
 # p* = 0.95 when the tip-off rate |d alpha/dt (0)| is Rayleigh-distributed with scale sigma and
@@ -6,8 +6,8 @@
 # for alpha* = 20 and 30 deg, H from 250 to 500 km (GOST 4401-81, circular orbit, atmosphere at
 # rest as in the paper's analysis). Beside them, d of the 3U box (l = 0.3 m, b = 0.1 m) against
 # dx for several Jn. The study's spacecraft is SamSat-QB50 (d = 0.055 * 0.3 * 0.1 / 0.012 =
-# 0.1375 m/kg); the largest sigma it tolerates is reported at every altitude and, as SPEC §9
-# item 6 asks, at 380 km (summary.json: tolerated).
+# 0.1375 m/kg); the largest sigma it tolerates is reported at every altitude and, for the
+# paper's worked example, at 380 km (summary.json: tolerated).
 # Assumed where the paper gives none: the sigma values of the curves (0.02 to 0.5 deg/s, around
 # the ~0.1 deg/s that a 3U tolerates at these altitudes) and the Jn values of the right panel.
 # Bound (22) neglects the gravity-gradient moment (c = 0) and keeps the side-face term (4/pi) l b

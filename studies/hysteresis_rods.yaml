@@ -1,4 +1,4 @@
-# Hysteresis rods (SPEC §7, §9 item 9; the paper's Figs. 13, 14).
+# Hysteresis rods (docs/models.md#magnetic-control; the paper's Figs. 13, 14).
 #
 # 1. rods alone (no coils) from 0.5 deg/s: the angular rate and the angle of attack over 12 orbits,
 #    the settling angle (largest alpha over the last orbit) and the residual rate (mean |omega| there);

@@ -1,4 +1,4 @@
-# Moment characteristic of the box in free-molecular flow (SPEC §4, §9 item 1; paper eqs. (1)-(7)).
+# Moment characteristic of the box in free-molecular flow (docs/models.md#torques; paper eqs. (1)-(7)).
 #
 # For the 1U, 2U and 3U box (k_s = l/b = 1, 2, 3): the spatial characteristic (1) at its two
 # extremes in the spin angle (phi = 0 and 45 deg), its average over phi (2) and the sinusoidal

@@ -1,4 +1,4 @@
-# Planar limit of the alpha_max distribution, where the energy-integral law is exact (SPEC §6, §8).
+# Planar limit of the alpha_max distribution, where the energy-integral law is exact (docs/models.md#analytic-laws, docs/models.md#monte-carlo-conventions).
 #
 # The check that the spatial engine and the analytic laws agree where they must: SamSat-QB50 at
 # 330 km (GOST 4401-81), alpha0 = 15 deg in the orbit plane, the aerodynamic torque only (no

@@ -1,5 +1,5 @@
 # Quick start: a small version of Fig. 3 -- the distribution of alpha_max of SamSat-QB50 after
-# separation, spatial Monte Carlo against the planar law (11) (SPEC §6, §8, §9 item 4).
+# separation, spatial Monte Carlo against the planar law (11) (docs/models.md#analytic-laws, docs/models.md#monte-carlo-conventions).
 #
 # The conditions of studies/fig3_alpha_max_cdf.yaml, one case and fewer realisations: SamSat-QB50
 # at 330 km (GOST 4401-81), alpha0 = 15 deg in the orbit plane, atmosphere at rest (corotation

@@ -1,4 +1,4 @@
-# One realisation of SamSat-QB50 after separation from the deployer (SPEC §8, §9 item 4).
+# One realisation of SamSat-QB50 after separation from the deployer (docs/models.md#monte-carlo-conventions).
 #
 # Conditions of the paper's Fig. 3 (H = 330 km, alpha0 = 15 deg) with the tip-off rates set to
 # one standard deviation of that deployer (3 sigma = 0.5 deg/s about x, 2.5 deg/s about y and z):

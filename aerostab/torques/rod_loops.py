@@ -47,8 +47,8 @@ ROD_LOOPS = {
         remanence_T=0.35,
         saturation_T=0.74,
         source=(
-            "HyMu-80 bulk material as quoted for Gerhardt & Palo, SmallSat 2010 (CSSWE) in this project's "
-            "task brief; not re-checked against the paper here."
+            "HyMu-80 bulk material, values attributed to Gerhardt & Palo, SmallSat 2010 (CSSWE); "
+            "not re-checked against that paper here."
         ),
     ),
 }
