@@ -1,6 +1,6 @@
 """The spacecraft: a rectangular box with mass, inertia tensor and centre-of-pressure offset.
 
-SPEC §1. The long axis is body x; the sides are ``size_m = (l, b_y, b_z)`` (a 3U:
+docs/models.md#spacecraft-and-frames. The long axis is body x; the sides are ``size_m = (l, b_y, b_z)`` (a 3U:
 ``(0.3, 0.1, 0.1)``). The centre of pressure of the free-molecular flow lies at the
 geometric centre, a distance ``Δx = cp_offset_m`` behind the centre of mass along −x
 (``Δx > 0`` means statically stable, nose = +x).
@@ -26,7 +26,7 @@ from aerostab.spacecraft_values import (  # noqa: F401 - re-exported: the public
 
 
 class Spacecraft(eqx.Module):
-    """Box-shaped spacecraft (SPEC §1).
+    """Box-shaped spacecraft (docs/models.md#spacecraft-and-frames).
 
     Attributes:
         size_m: box sides (l along x, b_y, b_z) [m].
@@ -63,7 +63,7 @@ class Spacecraft(eqx.Module):
 
     @property
     def side_ratio(self):
-        """k_s = l·b/S = l/b, area of a side face over S (SPEC §1; uses b_y)."""
+        """k_s = l·b/S = l/b, area of a side face over S (uses b_y)."""
         return self.size_m[0] / self.size_m[1]
 
     @property
@@ -78,7 +78,7 @@ class Spacecraft(eqx.Module):
 
     @property
     def design_parameter_m_per_kg(self):
-        """d = Δx·l·b / J_n [m/kg] (SPEC §6, design synthesis)."""
+        """d = Δx·l·b / J_n [m/kg] (docs/models.md#design-synthesis)."""
         return self.cp_offset_m * self.size_m[0] * self.size_m[1] / self.transverse_inertia_kg_m2
 
     def with_values(self, **changes) -> "Spacecraft":

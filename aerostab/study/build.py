@@ -268,7 +268,7 @@ def _circular_flow(atmosphere, orbit, altitude_m):
 def circular_flow(atmosphere_section, altitudes_km, mu_m3_s2=None, earth_radius_m=None) -> dict[str, np.ndarray]:
     """Density, speed, orbital rate and dynamic pressure of circular orbits at ``altitudes_km``.
 
-    SPEC §2: ``V = sqrt(μ/(R_E+H))``, ``ω_orb = sqrt(μ/(R_E+H)³)``, ``q = ρ(H) V²/2`` — the
+    docs/models.md#orbit-and-atmosphere: ``V = sqrt(μ/(R_E+H))``, ``ω_orb = sqrt(μ/(R_E+H)³)``, ``q = ρ(H) V²/2`` — the
     flow of the paper's analysis (the atmosphere's rotation is ignored). ``μ`` and ``R_E``
     default to the constants of :mod:`aerostab.constants`. Returns numpy arrays (SI) keyed
     ``altitude_m, density_kg_m3, speed_m_s, orbital_rate_rad_s, dynamic_pressure_Pa``.

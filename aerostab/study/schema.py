@@ -1,6 +1,6 @@
 """The typed study schema: every option declared once, with type, unit, default, range, description.
 
-A study file (SPEC §10) is a mapping of sections. Each section is a pydantic model that
+A study file (docs/study-reference.md) is a mapping of sections. Each section is a pydantic model that
 forbids unknown keys and validates strictly (``"330"`` is not a number, ``1`` is not
 ``true``). Units are part of the key names (``altitude_km``, ``alpha0_deg``,
 ``three_sigma_deg_s``); :func:`unit_of_key` reads them back for the reference document,
@@ -10,7 +10,7 @@ option is written twice.
 Ranges are pydantic constraints (``ge``/``gt``/``le``/``lt``); checks that involve several
 sections (the altitude against the chosen atmosphere table, the spacecraft's physical sense,
 what a study kind accepts) are in :func:`semantic_issues` and the kinds' own checks, so
-that every problem of a file is reported at once (STYLE idiom 8).
+that every problem of a file is reported at once, each as ``dotted.key: what is wrong, got VALUE``.
 
 Study kinds add their own sections (:class:`aerostab.study.kinds.StudyKind`): the model of
 a study of kind ``K`` is :class:`StudyBase` plus the sections that ``K`` declares.
@@ -49,7 +49,7 @@ from aerostab.torques.names import MAGNETIC_TORQUE_NAMES, TORQUE_NAMES
 #: Custom pydantic error type whose message is already in our words (see errors.py).
 CUSTOM_ERROR = "aerostab"
 
-#: Key-name suffix → unit, longest suffix first (SPEC conventions: the unit is in the name).
+#: Key-name suffix → unit, longest suffix first (every key with a unit carries it in its name).
 UNIT_SUFFIXES = (
     ("_m3_s2", "m³/s²"),
     ("_kg_m3", "kg/m³"),
@@ -359,7 +359,7 @@ def grid_values(spec, triple: bool = False):
 
 
 class SpacecraftSection(Section):
-    """The box-shaped spacecraft (SPEC §1): a preset, any of whose values a key overrides."""
+    """The spacecraft box (docs/models.md#spacecraft-and-frames): a preset, any of whose values a key overrides."""
 
     preset: PresetName | None = option(
         None,
@@ -406,7 +406,7 @@ class SpacecraftSection(Section):
 
 
 class OrbitSection(Section):
-    """The circular orbit (SPEC §2)."""
+    """The circular orbit (docs/models.md#orbit-and-atmosphere)."""
 
     altitude_km: float = option(
         ge=100,
@@ -472,7 +472,7 @@ class DirectionAxes(Axes):
 
 
 class ExponentialAtmosphereSection(Section):
-    """``ρ = ρ0·exp(−(H − H0)/H_s)`` (SPEC §2), valid from 100 to 2000 km."""
+    """``ρ = ρ0·exp(−(H − H0)/H_s)`` (docs/models.md#orbit-and-atmosphere), valid from 100 to 2000 km."""
 
     model: Literal["exponential"] = option(description="Selects the exponential model.")
     rho0_kg_m3: float = option(
@@ -503,7 +503,7 @@ Atmosphere = Annotated[
 
 
 class EnvironmentSection(Section):
-    """Atmosphere, co-rotation, the geomagnetic field and the torques that act (SPEC §2, §4)."""
+    """Atmosphere, co-rotation, geomagnetic field, torques (docs/models.md#orbit-and-atmosphere, #torques)."""
 
     atmosphere: Atmosphere = option(
         "gost4401-81",
@@ -513,7 +513,7 @@ class EnvironmentSection(Section):
         range_text="`gost4401-81` (80-1200 km), `us1976` (86-1000 km), exponential (100-2000 km)",
     )
     corotation: bool = option(
-        True, description="The atmosphere co-rotates with the Earth (SPEC §3 default; the paper's analysis ignores it)."
+        True, description="The atmosphere co-rotates with the Earth (the default; the paper's analysis ignores it)."
     )
     torques: list[TorqueName] = option(
         default_factory=lambda: ["aerodynamic", "gravity_gradient"],
@@ -635,7 +635,7 @@ RATE_LAWS = {
 
 
 class InitialSection(Section):
-    """Initial attitude and tip-off rates (SPEC §8)."""
+    """Initial attitude and tip-off rates (docs/models.md#monte-carlo-conventions)."""
 
     alpha0_deg: float = option(
         0.0, ge=0, le=180, description="Initial angle of attack α0 (tilt of body x from the flow)."
@@ -738,7 +738,7 @@ class StudyHeader(Section):
 
 
 class StudyBase(StudyHeader):
-    """Top-level keys and the sections that the study kinds share (SPEC §10).
+    """Top-level keys and the sections that the study kinds share (docs/study-reference.md).
 
     A kind takes all of them (``trajectory``) or a subset (:attr:`StudyKind.common_sections`).
     """

@@ -1,6 +1,6 @@
 """Study kind ``alpha_max_cdf``: distribution of α_max, spatial Monte Carlo against law (11)/(12).
 
-Per case (SPEC §8, §9 item 4; paper Fig. 3):
+Per case (docs/models.md#monte-carlo-conventions, #analytic-laws; paper Fig. 3):
 
 1. the attitude model of the case (:func:`aerostab.study.build.build_model`) and the tip-off
    dispersion of ``initial.rates`` (normal: :class:`~aerostab.montecarlo.NormalRates` with the

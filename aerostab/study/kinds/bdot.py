@@ -1,4 +1,4 @@
-"""Study kind ``bdot``: magnetic detumbling by the B-dot law on a cyclogram (SPEC §7, §9 item 8).
+"""Study kind ``bdot``: B-dot detumbling (24), (25) on a cyclogram (docs/models.md#magnetic-control).
 
 Per case (:mod:`aerostab.study.kinds.magnetic` for the sections and the runs):
 
@@ -34,7 +34,7 @@ from aerostab.study.kinds.values import nan_if_none
 OUTPUTS_DOC = """\
 - `summary.json`: `rate_threshold_deg_s`, `damped_cases` and `spun_up_cases` (counts),
   `cases`: a list of `{label, omega0_deg_s, dt_measure_s,
-  dt_control_s, damping_time_s, final_rate_deg_s, spun_up}` (the SPEC §10 keys) and `control,
+  dt_control_s, damping_time_s, final_rate_deg_s, spun_up}` (the keys of every case) and `control,
   rods, dt_compute_s, dt_delay_s, gain, realisations, failed, initial_rate_deg_s, max_rate_deg_s,
   spun_up_fraction, damped_fraction, damping_time_s_quantiles {"0.05", "0.25", "0.5", "0.75",
   "0.95"}}`; `recommended`: per initial rate `{omega0_deg_s, dt_measure_s, dt_control_s,

@@ -1,4 +1,4 @@
-"""Study kind ``design_bound``: the d that keeps α_max below α* with probability p* (SPEC §6, §9 item 6).
+"""Study kind ``design_bound``: the d that keeps α_max below α* with probability p* (docs/models.md#design-synthesis).
 
 With the aerodynamic moment dominant and only the random tip-off rate ``|α̇0|``, the bound
 on ``d = Δx·l·b/J_n`` [m/kg] is (:mod:`aerostab.analytic.design`)
@@ -119,7 +119,7 @@ class NomogramSection(Section):
 
 
 class DesignSection(Section):
-    """Requirement α_max < α* with probability p*, and the tip-off law of |α̇0| (SPEC §6, eqs. (22), (23))."""
+    """Requirement α_max < α* with probability p*, and the tip-off law of |α̇0| (eqs. (22), (23))."""
 
     altitude_km: ValuesOrRange = option(
         default_factory=lambda: GridRange(min=250.0, max=500.0, step=10.0),

@@ -1,4 +1,4 @@
-"""Study kind ``hysteresis``: hysteresis rods, alone or beside B-dot (SPEC §7, §9 item 9; paper Figs. 13, 14).
+"""Study kind ``hysteresis``: rods, alone or beside B-dot (docs/models.md#magnetic-control; paper Figs. 13, 14).
 
 The cases run exactly as those of ``bdot`` (:mod:`aerostab.study.kinds.magnetic`): the rods are
 the torque ``hysteresis_rods`` of ``environment.torques`` (configured in ``rods``), B-dot acts
@@ -47,7 +47,7 @@ OUTPUTS_DOC = """\
 
 
 def orbital_rate_deg_s(orbit) -> float:
-    """ω_orb = sqrt(μ/(R_E + H)³) [°/s] of the case's circular orbit (SPEC §2)."""
+    """ω_orb = sqrt(μ/(R_E + H)³) [°/s] of the case's circular orbit (docs/models.md#orbit-and-atmosphere)."""
     radius_m = orbit.earth_radius_km * 1e3 + orbit.altitude_km * 1e3
     return math.degrees(math.sqrt(orbit.mu_m3_s2 / radius_m**3))
 

@@ -4,7 +4,7 @@ Sections (besides the common ``spacecraft``, ``orbit``, ``environment``, ``initi
 
 - ``control``: ``mode`` (``bdot`` or ``none``) and ``bdot: {gain, dt_measure_s, dt_compute_s,
   dt_control_s, dt_delay_s, max_current_A, coil_area_m2, saturation}`` — the B-dot law (24), (25)
-  and its cyclogram (SPEC §7, §10). With ``mode: none`` no coils act; the cyclogram's period
+  and its cyclogram (docs/models.md#magnetic-control). With ``mode: none`` no coils act; the cyclogram's period
   then only sets the interval of the records (:func:`aerostab.detumbling.simulate_detumbling`).
 - ``magnetometer``: range, resolution, noise, bias, sample interval, the coils' field at the
   sensor and its decay (:class:`aerostab.control.Magnetometer`; defaults from the paper).
@@ -564,7 +564,7 @@ def samples(runs: list[CaseRun]) -> dict[str, np.ndarray]:
 
 
 def case_entry(run: CaseRun) -> dict:
-    """The summary entry shared by both kinds (SPEC §10 keys of ``bdot`` and more)."""
+    """The summary entry shared by both kinds: the keys of a ``bdot`` case and more."""
     study = run.study
     bdot = study.control.bdot
     ok = ~run.failed

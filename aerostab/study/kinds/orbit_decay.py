@@ -1,4 +1,4 @@
-"""Study kind ``orbit_decay``: altitude against time and lifetime of several satellites (SPEC §2, §9 item 2).
+"""Study kind ``orbit_decay``: altitude against time and lifetime of several satellites (paper Fig. 1).
 
 Each satellite is a ballistic coefficient ``σ_x = c0 A / m`` [m²/kg] — its mass, drag
 coefficient and *mean* projected area normal to the flow, given directly or from a box
@@ -109,7 +109,7 @@ class SatelliteSection(Section):
 
 
 class DecaySection(Section):
-    """Circular-orbit decay by drag (SPEC §2): start altitude, duration, lifetime threshold, satellites."""
+    """Circular-orbit decay by drag: start altitude, duration, lifetime threshold, satellites."""
 
     altitude0_km: float = option(ge=100, le=1200, description="Initial altitude of the circular orbit.")
     duration_days: float = option(gt=0, le=36_525, description="Time span of the altitude histories.")

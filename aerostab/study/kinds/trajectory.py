@@ -53,7 +53,7 @@ OUTPUTS_DOC = """\
 - `trajectory.csv`: columns `t_s, alpha_deg, phi_deg, wx_deg_s, wy_deg_s, wz_deg_s, altitude_km`
   on the output grid (0, `output_step_s`, …, `horizon_s`), and a last column `case` (the label)
   when the study has several cases. `alpha_deg` is the spatial angle of attack α, `phi_deg` the
-  spin angle φ (SPEC §3), `wx_deg_s, wy_deg_s, wz_deg_s` the body rates ω_B **relative to
+  spin angle φ (docs/models.md#spacecraft-and-frames), `wx_deg_s, wy_deg_s, wz_deg_s` the body rates ω_B **relative to
   inertial space** in body axes (not relative to the orbital frame), `altitude_km` the altitude.
 - `trajectory_cases.csv`: one row per case: `label, alpha_max_deg, alpha_max_time_s, crossings,
   unlocated_crossings, failed, final_wx_deg_s, final_wy_deg_s, final_wz_deg_s, final_altitude_km`.
