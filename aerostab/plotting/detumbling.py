@@ -143,7 +143,7 @@ def _short_label(cases, index: int, study: dict, label: str | None = None) -> st
     cyclogram = f"Δm = {cases['dt_measure_s'][index]:g} s, Δctr = {cases['dt_control_s'][index]:g} s"
     if label == study.get("name") and not study.get("cases"):
         tip_off = rates_text(study)
-        return (f"{tip_off}, " if tip_off else "") + cyclogram
+        return (f"{tip_off},\n" if tip_off else "") + cyclogram
     if len(label) <= 40:
         return readable_label(study, label)
     omega0 = cases["omega0_deg_s"][index]
@@ -155,7 +155,8 @@ def _status(cases, index: int) -> str:
     if bool(cases["spun_up"][index]):
         return "spin-up"
     if np.isfinite(damping):
-        return f"damped at {damping:.0f} s"
+        many = int(np.atleast_1d(cases["realisations"])[index]) > 1
+        return f"median damping time {damping:.0f} s" if many else f"damped at {damping:.0f} s"
     return "not damped"
 
 
