@@ -88,8 +88,8 @@ detumbling:
   rate_threshold_deg_s: 2.0
   spin_up_margin_deg_s: 0.0
 cases:
-- label: initial.rates.magnitude_deg_s=10
-- label: initial.rates.magnitude_deg_s=90
+- label: ω0 = 10 °/s
+- label: ω0 = 90 °/s
   initial:
     rates:
       magnitude_deg_s: 90.0

@@ -88,98 +88,98 @@ detumbling:
   rate_threshold_deg_s: 2.0
   spin_up_margin_deg_s: 0.0
 cases:
-- label: initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=0.5
-- label: initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=1
+- label: ω0 = 10 °/s, Δm = 0.5 s, Δctr = 0.5 s
+- label: ω0 = 10 °/s, Δm = 0.5 s, Δctr = 1 s
   control:
     bdot:
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=2
+- label: ω0 = 10 °/s, Δm = 0.5 s, Δctr = 2 s
   control:
     bdot:
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=5
+- label: ω0 = 10 °/s, Δm = 0.5 s, Δctr = 5 s
   control:
     bdot:
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=0.5
+- label: ω0 = 10 °/s, Δm = 1 s, Δctr = 0.5 s
   control:
     bdot:
       dt_measure_s: 1.0
-- label: initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=1
+- label: ω0 = 10 °/s, Δm = 1 s, Δctr = 1 s
   control:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=2
+- label: ω0 = 10 °/s, Δm = 1 s, Δctr = 2 s
   control:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=5
+- label: ω0 = 10 °/s, Δm = 1 s, Δctr = 5 s
   control:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=0.5
+- label: ω0 = 10 °/s, Δm = 3 s, Δctr = 0.5 s
   control:
     bdot:
       dt_measure_s: 3.0
-- label: initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=1
+- label: ω0 = 10 °/s, Δm = 3 s, Δctr = 1 s
   control:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=2
+- label: ω0 = 10 °/s, Δm = 3 s, Δctr = 2 s
   control:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=5
+- label: ω0 = 10 °/s, Δm = 3 s, Δctr = 5 s
   control:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=20, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=0.5
+- label: ω0 = 20 °/s, Δm = 0.5 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 20.0
-- label: initial.rates.magnitude_deg_s=20, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=1
+- label: ω0 = 20 °/s, Δm = 0.5 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 20.0
   control:
     bdot:
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=20, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=2
+- label: ω0 = 20 °/s, Δm = 0.5 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 20.0
   control:
     bdot:
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=20, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=5
+- label: ω0 = 20 °/s, Δm = 0.5 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 20.0
   control:
     bdot:
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=20, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=0.5
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-- label: initial.rates.magnitude_deg_s=20, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=1
+- label: ω0 = 20 °/s, Δm = 1 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 20.0
   control:
     bdot:
       dt_measure_s: 1.0
+- label: ω0 = 20 °/s, Δm = 1 s, Δctr = 1 s
+  initial:
+    rates:
+      magnitude_deg_s: 20.0
+  control:
+    bdot:
+      dt_measure_s: 1.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=20, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=2
+- label: ω0 = 20 °/s, Δm = 1 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 20.0
@@ -187,7 +187,7 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=20, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=5
+- label: ω0 = 20 °/s, Δm = 1 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 20.0
@@ -195,14 +195,14 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=20, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=0.5
+- label: ω0 = 20 °/s, Δm = 3 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 20.0
   control:
     bdot:
       dt_measure_s: 3.0
-- label: initial.rates.magnitude_deg_s=20, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=1
+- label: ω0 = 20 °/s, Δm = 3 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 20.0
@@ -210,7 +210,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=20, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=2
+- label: ω0 = 20 °/s, Δm = 3 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 20.0
@@ -218,7 +218,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=20, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=5
+- label: ω0 = 20 °/s, Δm = 3 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 20.0
@@ -226,47 +226,47 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=30, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=0.5
+- label: ω0 = 30 °/s, Δm = 0.5 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 30.0
-- label: initial.rates.magnitude_deg_s=30, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=1
+- label: ω0 = 30 °/s, Δm = 0.5 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 30.0
   control:
     bdot:
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=30, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=2
+- label: ω0 = 30 °/s, Δm = 0.5 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 30.0
   control:
     bdot:
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=30, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=5
+- label: ω0 = 30 °/s, Δm = 0.5 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 30.0
   control:
     bdot:
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=30, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=0.5
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-- label: initial.rates.magnitude_deg_s=30, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=1
+- label: ω0 = 30 °/s, Δm = 1 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 30.0
   control:
     bdot:
       dt_measure_s: 1.0
+- label: ω0 = 30 °/s, Δm = 1 s, Δctr = 1 s
+  initial:
+    rates:
+      magnitude_deg_s: 30.0
+  control:
+    bdot:
+      dt_measure_s: 1.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=30, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=2
+- label: ω0 = 30 °/s, Δm = 1 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 30.0
@@ -274,7 +274,7 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=30, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=5
+- label: ω0 = 30 °/s, Δm = 1 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 30.0
@@ -282,14 +282,14 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=30, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=0.5
+- label: ω0 = 30 °/s, Δm = 3 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 30.0
   control:
     bdot:
       dt_measure_s: 3.0
-- label: initial.rates.magnitude_deg_s=30, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=1
+- label: ω0 = 30 °/s, Δm = 3 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 30.0
@@ -297,7 +297,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=30, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=2
+- label: ω0 = 30 °/s, Δm = 3 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 30.0
@@ -305,7 +305,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=30, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=5
+- label: ω0 = 30 °/s, Δm = 3 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 30.0
@@ -313,47 +313,47 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=40, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=0.5
+- label: ω0 = 40 °/s, Δm = 0.5 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 40.0
-- label: initial.rates.magnitude_deg_s=40, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=1
+- label: ω0 = 40 °/s, Δm = 0.5 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 40.0
   control:
     bdot:
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=40, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=2
+- label: ω0 = 40 °/s, Δm = 0.5 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 40.0
   control:
     bdot:
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=40, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=5
+- label: ω0 = 40 °/s, Δm = 0.5 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 40.0
   control:
     bdot:
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=40, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=0.5
-  initial:
-    rates:
-      magnitude_deg_s: 40.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-- label: initial.rates.magnitude_deg_s=40, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=1
+- label: ω0 = 40 °/s, Δm = 1 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 40.0
   control:
     bdot:
       dt_measure_s: 1.0
+- label: ω0 = 40 °/s, Δm = 1 s, Δctr = 1 s
+  initial:
+    rates:
+      magnitude_deg_s: 40.0
+  control:
+    bdot:
+      dt_measure_s: 1.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=40, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=2
+- label: ω0 = 40 °/s, Δm = 1 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 40.0
@@ -361,7 +361,7 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=40, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=5
+- label: ω0 = 40 °/s, Δm = 1 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 40.0
@@ -369,14 +369,14 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=40, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=0.5
+- label: ω0 = 40 °/s, Δm = 3 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 40.0
   control:
     bdot:
       dt_measure_s: 3.0
-- label: initial.rates.magnitude_deg_s=40, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=1
+- label: ω0 = 40 °/s, Δm = 3 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 40.0
@@ -384,7 +384,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=40, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=2
+- label: ω0 = 40 °/s, Δm = 3 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 40.0
@@ -392,7 +392,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=40, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=5
+- label: ω0 = 40 °/s, Δm = 3 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 40.0
@@ -400,39 +400,39 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=50, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=0.5
+- label: ω0 = 50 °/s, Δm = 0.5 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 50.0
-- label: initial.rates.magnitude_deg_s=50, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=1
+- label: ω0 = 50 °/s, Δm = 0.5 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 50.0
   control:
     bdot:
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=50, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=2
+- label: ω0 = 50 °/s, Δm = 0.5 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 50.0
   control:
     bdot:
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=50, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=5
+- label: ω0 = 50 °/s, Δm = 0.5 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 50.0
   control:
     bdot:
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=50, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=0.5
+- label: ω0 = 50 °/s, Δm = 1 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 50.0
   control:
     bdot:
       dt_measure_s: 1.0
-- label: initial.rates.magnitude_deg_s=50, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=1
+- label: ω0 = 50 °/s, Δm = 1 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 50.0
@@ -440,7 +440,7 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=50, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=2
+- label: ω0 = 50 °/s, Δm = 1 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 50.0
@@ -448,7 +448,7 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=50, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=5
+- label: ω0 = 50 °/s, Δm = 1 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 50.0
@@ -456,14 +456,14 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=50, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=0.5
+- label: ω0 = 50 °/s, Δm = 3 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 50.0
   control:
     bdot:
       dt_measure_s: 3.0
-- label: initial.rates.magnitude_deg_s=50, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=1
+- label: ω0 = 50 °/s, Δm = 3 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 50.0
@@ -471,7 +471,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=50, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=2
+- label: ω0 = 50 °/s, Δm = 3 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 50.0
@@ -479,7 +479,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=50, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=5
+- label: ω0 = 50 °/s, Δm = 3 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 50.0
@@ -487,39 +487,39 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=60, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=0.5
+- label: ω0 = 60 °/s, Δm = 0.5 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 60.0
-- label: initial.rates.magnitude_deg_s=60, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=1
+- label: ω0 = 60 °/s, Δm = 0.5 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 60.0
   control:
     bdot:
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=60, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=2
+- label: ω0 = 60 °/s, Δm = 0.5 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 60.0
   control:
     bdot:
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=60, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=5
+- label: ω0 = 60 °/s, Δm = 0.5 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 60.0
   control:
     bdot:
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=60, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=0.5
+- label: ω0 = 60 °/s, Δm = 1 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 60.0
   control:
     bdot:
       dt_measure_s: 1.0
-- label: initial.rates.magnitude_deg_s=60, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=1
+- label: ω0 = 60 °/s, Δm = 1 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 60.0
@@ -527,7 +527,7 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=60, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=2
+- label: ω0 = 60 °/s, Δm = 1 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 60.0
@@ -535,7 +535,7 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=60, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=5
+- label: ω0 = 60 °/s, Δm = 1 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 60.0
@@ -543,14 +543,14 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=60, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=0.5
+- label: ω0 = 60 °/s, Δm = 3 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 60.0
   control:
     bdot:
       dt_measure_s: 3.0
-- label: initial.rates.magnitude_deg_s=60, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=1
+- label: ω0 = 60 °/s, Δm = 3 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 60.0
@@ -558,7 +558,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=60, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=2
+- label: ω0 = 60 °/s, Δm = 3 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 60.0
@@ -566,7 +566,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=60, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=5
+- label: ω0 = 60 °/s, Δm = 3 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 60.0
@@ -574,39 +574,39 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=70, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=0.5
+- label: ω0 = 70 °/s, Δm = 0.5 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 70.0
-- label: initial.rates.magnitude_deg_s=70, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=1
+- label: ω0 = 70 °/s, Δm = 0.5 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 70.0
   control:
     bdot:
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=70, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=2
+- label: ω0 = 70 °/s, Δm = 0.5 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 70.0
   control:
     bdot:
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=70, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=5
+- label: ω0 = 70 °/s, Δm = 0.5 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 70.0
   control:
     bdot:
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=70, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=0.5
+- label: ω0 = 70 °/s, Δm = 1 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 70.0
   control:
     bdot:
       dt_measure_s: 1.0
-- label: initial.rates.magnitude_deg_s=70, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=1
+- label: ω0 = 70 °/s, Δm = 1 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 70.0
@@ -614,7 +614,7 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=70, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=2
+- label: ω0 = 70 °/s, Δm = 1 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 70.0
@@ -622,7 +622,7 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=70, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=5
+- label: ω0 = 70 °/s, Δm = 1 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 70.0
@@ -630,14 +630,14 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=70, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=0.5
+- label: ω0 = 70 °/s, Δm = 3 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 70.0
   control:
     bdot:
       dt_measure_s: 3.0
-- label: initial.rates.magnitude_deg_s=70, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=1
+- label: ω0 = 70 °/s, Δm = 3 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 70.0
@@ -645,7 +645,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=70, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=2
+- label: ω0 = 70 °/s, Δm = 3 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 70.0
@@ -653,7 +653,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=70, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=5
+- label: ω0 = 70 °/s, Δm = 3 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 70.0
@@ -661,39 +661,39 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=80, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=0.5
+- label: ω0 = 80 °/s, Δm = 0.5 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 80.0
-- label: initial.rates.magnitude_deg_s=80, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=1
+- label: ω0 = 80 °/s, Δm = 0.5 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 80.0
   control:
     bdot:
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=80, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=2
+- label: ω0 = 80 °/s, Δm = 0.5 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 80.0
   control:
     bdot:
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=80, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=5
+- label: ω0 = 80 °/s, Δm = 0.5 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 80.0
   control:
     bdot:
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=80, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=0.5
+- label: ω0 = 80 °/s, Δm = 1 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 80.0
   control:
     bdot:
       dt_measure_s: 1.0
-- label: initial.rates.magnitude_deg_s=80, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=1
+- label: ω0 = 80 °/s, Δm = 1 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 80.0
@@ -701,7 +701,7 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=80, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=2
+- label: ω0 = 80 °/s, Δm = 1 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 80.0
@@ -709,7 +709,7 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=80, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=5
+- label: ω0 = 80 °/s, Δm = 1 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 80.0
@@ -717,14 +717,14 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=80, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=0.5
+- label: ω0 = 80 °/s, Δm = 3 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 80.0
   control:
     bdot:
       dt_measure_s: 3.0
-- label: initial.rates.magnitude_deg_s=80, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=1
+- label: ω0 = 80 °/s, Δm = 3 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 80.0
@@ -732,7 +732,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=80, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=2
+- label: ω0 = 80 °/s, Δm = 3 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 80.0
@@ -740,7 +740,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=80, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=5
+- label: ω0 = 80 °/s, Δm = 3 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 80.0
@@ -748,47 +748,47 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=90, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=0.5
+- label: ω0 = 90 °/s, Δm = 0.5 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 90.0
-- label: initial.rates.magnitude_deg_s=90, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=1
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-  control:
-    bdot:
-      dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=90, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=2
+- label: ω0 = 90 °/s, Δm = 0.5 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 90.0
   control:
     bdot:
+      dt_control_s: 1.0
+- label: ω0 = 90 °/s, Δm = 0.5 s, Δctr = 2 s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=90, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=5
+- label: ω0 = 90 °/s, Δm = 0.5 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 90.0
   control:
     bdot:
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=90, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=0.5
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-- label: initial.rates.magnitude_deg_s=90, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=1
+- label: ω0 = 90 °/s, Δm = 1 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 90.0
   control:
     bdot:
       dt_measure_s: 1.0
+- label: ω0 = 90 °/s, Δm = 1 s, Δctr = 1 s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 1.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=90, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=2
+- label: ω0 = 90 °/s, Δm = 1 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 90.0
@@ -796,7 +796,7 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=90, control.bdot.dt_measure_s=1, control.bdot.dt_control_s=5
+- label: ω0 = 90 °/s, Δm = 1 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 90.0
@@ -804,14 +804,14 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 5.0
-- label: initial.rates.magnitude_deg_s=90, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=0.5
+- label: ω0 = 90 °/s, Δm = 3 s, Δctr = 0.5 s
   initial:
     rates:
       magnitude_deg_s: 90.0
   control:
     bdot:
       dt_measure_s: 3.0
-- label: initial.rates.magnitude_deg_s=90, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=1
+- label: ω0 = 90 °/s, Δm = 3 s, Δctr = 1 s
   initial:
     rates:
       magnitude_deg_s: 90.0
@@ -819,7 +819,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 1.0
-- label: initial.rates.magnitude_deg_s=90, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=2
+- label: ω0 = 90 °/s, Δm = 3 s, Δctr = 2 s
   initial:
     rates:
       magnitude_deg_s: 90.0
@@ -827,7 +827,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 2.0
-- label: initial.rates.magnitude_deg_s=90, control.bdot.dt_measure_s=3, control.bdot.dt_control_s=5
+- label: ω0 = 90 °/s, Δm = 3 s, Δctr = 5 s
   initial:
     rates:
       magnitude_deg_s: 90.0

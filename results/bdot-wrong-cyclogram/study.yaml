@@ -88,17 +88,17 @@ detumbling:
   rate_threshold_deg_s: 2.0
   spin_up_margin_deg_s: 0.0
 cases:
-- label: wrong (3 s, 5 s), initial.rates.magnitude_deg_s=40
-- label: wrong (3 s, 5 s), initial.rates.magnitude_deg_s=50
+- label: wrong (3 s, 5 s), ω0 = 40 °/s
+- label: wrong (3 s, 5 s), ω0 = 50 °/s
   initial:
     rates:
       magnitude_deg_s: 50.0
-- label: short (0.5 s, 0.5 s), initial.rates.magnitude_deg_s=40
+- label: short (0.5 s, 0.5 s), ω0 = 40 °/s
   control:
     bdot:
       dt_measure_s: 0.5
       dt_control_s: 0.5
-- label: short (0.5 s, 0.5 s), initial.rates.magnitude_deg_s=50
+- label: short (0.5 s, 0.5 s), ω0 = 50 °/s
   initial:
     rates:
       magnitude_deg_s: 50.0

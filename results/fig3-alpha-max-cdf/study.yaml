@@ -55,13 +55,13 @@ analytic:
   alpha_star_deg: 30.0
   tumbling_threshold_deg: 175.0
 cases:
-- label: initial.rates.three_sigma_deg_s.x=0.5
-- label: initial.rates.three_sigma_deg_s.x=1.5
+- label: 3σ_ωx = 0.5 °/s
+- label: 3σ_ωx = 1.5 °/s
   initial:
     rates:
       three_sigma_deg_s:
         x: 1.5
-- label: initial.rates.three_sigma_deg_s.x=2.5
+- label: 3σ_ωx = 2.5 °/s
   initial:
     rates:
       three_sigma_deg_s:

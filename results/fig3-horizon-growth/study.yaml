@@ -55,16 +55,16 @@ analytic:
   alpha_star_deg: 30.0
   tumbling_threshold_deg: 175.0
 cases:
-- label: simulation.horizon_s=1350
-- label: simulation.horizon_s=2700
+- label: horizon = 1350 s
+- label: horizon = 2700 s
   simulation:
     horizon_s: 2700.0
-- label: simulation.horizon_s=5400
+- label: horizon = 5400 s
   simulation:
     horizon_s: 5400.0
-- label: simulation.horizon_s=10800
+- label: horizon = 10800 s
   simulation:
     horizon_s: 10800.0
-- label: simulation.horizon_s=16200
+- label: horizon = 16200 s
   simulation:
     horizon_s: 16200.0
