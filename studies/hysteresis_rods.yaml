@@ -69,12 +69,12 @@ detumbling:
   settling_window_s: 5400
   spin_up_margin_deg_s: 0.5        # the rods-alone case starts at 0.5 deg/s, where the aerodynamic swing alone changes it
 cases:
-  - label: rods alone from 0.5 deg/s
+  - label: rods alone from 0.5 °/s
     control.mode: none
     initial:
       alpha0_deg: 30
       rates: {law: tumbling, frame: orbital, magnitude_deg_s: 0.5, direction: fixed, axis: {x: 0, y: 1, z: 1}}
     simulation: {horizon_s: 64800, output_step_s: 30, max_step_s: 0.5}
-  - label: B-dot with rods from 30 deg/s
-  - label: B-dot without rods from 30 deg/s
+  - label: B-dot with rods from 30 °/s
+  - label: B-dot without rods from 30 °/s
     environment.torques: [aerodynamic, gravity_gradient]

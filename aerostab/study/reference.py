@@ -71,7 +71,8 @@ CASES_DOC = """\
       initial: {alpha0_deg: 30}
   ```
 - `sweep:` maps dotted keys to lists of values; every combination (cartesian product) is
-  one case, labelled like `initial.rates.deg_s.x=0.5` (several keys joined by `, `):
+  one case, labelled by name and unit like `ω_x0 = 0.5 °/s` or `H = 300 km` (a key without a
+  name is written as itself; several keys joined by `, `; error messages name the dotted keys):
 
   ```yaml
   sweep:
