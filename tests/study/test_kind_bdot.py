@@ -34,7 +34,7 @@ STUDY = {
     "sweep": {"initial.rates.magnitude_deg_s": [20.0, 40.0]},
 }
 
-SPEC_CASE_KEYS = {
+CONTRACT_CASE_KEYS = {
     "label",
     "omega0_deg_s",
     "dt_measure_s",
@@ -55,7 +55,7 @@ def test_summary_has_the_stable_keys(run):
     assert summary["kind"] == "bdot" and summary["name"] == "test-bdot" and summary["wall_time_s"] > 0
     assert len(summary["cases"]) == 2
     for case in summary["cases"]:
-        assert SPEC_CASE_KEYS <= set(case)
+        assert CONTRACT_CASE_KEYS <= set(case)
         assert case["omega0_deg_s"] in (20.0, 40.0) and case["dt_measure_s"] == 0.2
         assert case["dt_control_s"] == 0.25
         assert case["failed"] == 0 and case["realisations"] == 1
