@@ -89,8 +89,8 @@ detumbling:
   spin_up_margin_deg_s: 0.5
   settling_window_s: 5400.0
 cases:
-- label: rods alone from 0.5 deg/s
-- label: B-dot with rods from 30 deg/s
+- label: rods alone from 0.5 °/s
+- label: B-dot with rods from 30 °/s
   initial:
     alpha0_deg: 0.0
     rates:
@@ -103,7 +103,7 @@ cases:
   simulation:
     horizon_s: 10800.0
     max_step_s: 0.05
-- label: B-dot without rods from 30 deg/s
+- label: B-dot without rods from 30 °/s
   environment:
     torques: [aerodynamic, gravity_gradient]
   initial:
