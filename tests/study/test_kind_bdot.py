@@ -7,11 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from study_issues import study_issues as _issues
 
 import aerostab
 from aerostab.plotting.detumbling import read_detumbling
 from aerostab.results import read_table
-from aerostab.study import StudyError, load_study
+from aerostab.study import load_study
 from aerostab.study.kinds.bdot import damping_table_markdown, recommended_cyclograms
 from aerostab.study.kinds.magnetic import damping_distribution, detumbling_metrics
 
@@ -170,12 +171,6 @@ def test_monte_carlo_over_random_directions(tmp_path):
 
 # --------------------------------------------------------------------------------------------
 # Schema
-
-
-def _issues(study, overrides=()):
-    with pytest.raises(StudyError) as error:
-        load_study(study, overrides)
-    return error.value.issues
 
 
 def _base():

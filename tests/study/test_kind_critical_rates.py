@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import brentq
+from study_issues import study_issues as _issues
 
 import aerostab
 from aerostab.results import read_table
-from aerostab.study import StudyError, load_study
 
 MU, RE = 3.986004418e14, 6371.0e3
 RHO0, H0, HS = 3.0e-11, 270e3, 40e3  # exponential atmosphere: ρ known in closed form
@@ -94,12 +94,6 @@ def test_several_spacecraft_are_labelled(tmp_path):
     expected = expected_rates_deg_s([260], dx=0.055, jx=0.0033, jn=0.012)
     assert qb50[(260.0, "omega=4lambda")] == pytest.approx(expected["omega=4lambda"][0], rel=1e-10)
     assert list(read_table(run.out_dir / "critical_rates.csv"))[0] == "label"
-
-
-def _issues(study):
-    with pytest.raises(StudyError) as error:
-        load_study(study)
-    return error.value.issues
 
 
 @pytest.mark.parametrize(

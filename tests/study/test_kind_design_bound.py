@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from study_issues import study_issues as _issues
 
 import aerostab
 from aerostab.results import read_table
-from aerostab.study import StudyError, load_study
 
 MU, RE = 3.986004418e14, 6371.0e3
 RHO0, H0, HS = 4.0e-12, 380e3, 55e3
@@ -113,12 +113,6 @@ def test_uniform_law(tmp_path):
             D_QB50, rel=1e-10
         )
     assert run.summary["tolerated"] == []
-
-
-def _issues(study):
-    with pytest.raises(StudyError) as error:
-        load_study(study)
-    return error.value.issues
 
 
 @pytest.mark.parametrize(

@@ -12,10 +12,11 @@ import sys
 
 import pytest
 import yaml
+from study_issues import study_issues as _issues
 
 import aerostab
 from aerostab.analytic.design import allowed_sigma_rayleigh
-from aerostab.study import StudyError, load_study
+from aerostab.study import StudyError
 from aerostab.study.build import circular_flow
 
 BASE = {
@@ -48,12 +49,6 @@ def _study(**design_changes):
         else:
             node[last] = value
     return study
-
-
-def _issues(study):
-    with pytest.raises(StudyError) as error:
-        load_study(study)
-    return error.value.issues
 
 
 @pytest.mark.parametrize(

@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from study_issues import study_issues as _issues
 
 import aerostab
 from aerostab.plotting.detumbling import read_detumbling
 from aerostab.results import read_table
-from aerostab.study import StudyError, load_study
 
 MU, RE = 3.986004418e14, 6371.0e3
 
@@ -88,12 +88,6 @@ def test_tables_and_figure(run):
     assert (run.out_dir / "hysteresis.png").stat().st_size > 0
     with np.load(run.out_dir / "samples.npz") as samples:
         assert samples["damping_time_s"].shape == (2, 1)
-
-
-def _issues(study, overrides=()):
-    with pytest.raises(StudyError) as error:
-        load_study(study, overrides)
-    return error.value.issues
 
 
 @pytest.mark.parametrize(

@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from study_issues import study_issues as _issues
 
 import aerostab
 from aerostab.results import read_table
-from aerostab.study import StudyError, load_study
 
 STUDY = {
     "name": "test-moment",
@@ -100,12 +100,6 @@ def test_approximation_error_matches_a_dense_grid(run):
     error = np.abs(np.abs(np.sin(phi)) + np.abs(np.cos(phi)) - (1 + np.abs(np.sin(2 * phi)) / (1 + math.sqrt(2))))
     assert run.summary["approx_max_error"] == pytest.approx(error.max(), rel=1e-9)
     assert run.summary["approx_max_error_phi_deg"] == pytest.approx(np.degrees(phi[np.argmax(error)]), abs=1e-3)
-
-
-def _issues(study):
-    with pytest.raises(StudyError) as error:
-        load_study(study)
-    return error.value.issues
 
 
 @pytest.mark.parametrize(

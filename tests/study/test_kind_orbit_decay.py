@@ -6,10 +6,10 @@ import json
 import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
+from study_issues import study_issues as _issues
 
 import aerostab
 from aerostab.results import read_table
-from aerostab.study import StudyError, load_study
 
 MU, RE = 3.986004418e14, 6371.0e3
 RHO0, H0, HS = 1.0e-12, 450e3, 50e3
@@ -98,12 +98,6 @@ def test_history_table(run):
     assert table["t_days"][tumbling][-1] == pytest.approx(lifetime_days(SIGMA["3U tumbling"]), rel=1e-7)
     assert np.all(np.diff(table["altitude_km"][tumbling]) < 0)
     assert (run.out_dir / "orbit_decay.png").exists()
-
-
-def _issues(study):
-    with pytest.raises(StudyError) as error:
-        load_study(study)
-    return error.value.issues
 
 
 def _with_satellite(**entry):

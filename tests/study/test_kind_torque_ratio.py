@@ -5,9 +5,9 @@ import json
 
 import numpy as np
 import pytest
+from study_issues import study_issues as _issues
 
 import aerostab
-from aerostab.study import StudyError, load_study
 
 MU, RE = 3.986004418e14, 6371.0e3
 RHO0, H0, HS = 3.0e-12, 400e3, 60e3
@@ -112,12 +112,6 @@ def test_map_only_and_single_spacecraft(tmp_path):
     (case,) = run.summary["cases"]
     assert case["label"] == "test-torque-ratio" and "map" not in run.summary
     assert not (run.out_dir / "torque_ratio_map.npz").exists()
-
-
-def _issues(study):
-    with pytest.raises(StudyError) as error:
-        load_study(study)
-    return error.value.issues
 
 
 @pytest.mark.parametrize(
