@@ -4,9 +4,10 @@ Checked over every text file that git tracks (binary files are skipped, and so i
 names the patterns):
 
 - no citation of the team's private restatement of the paper or of its style guide (the words
-  ``SPEC`` as a document, ``SPEC §N``, ``STYLE idiom N``): the models are in ``docs/models.md``;
-- no path that leaves the repository (``../shared``, ``shared/spec``, ``shared/data``,
-  ``shared/tools``), and no relative Markdown link whose target resolves outside its root;
+  the team's specification as a document or by section number, a style guide's idiom numbers):
+  the models are in ``docs/models.md``;
+- no path that leaves the repository (into the team's folder beside it, or its spec, data and
+  tools folders), and no relative Markdown link whose target resolves outside its root;
 - every relative Markdown link target exists in the repository, and an ``#anchor`` into a
   Markdown file names one of its headings (GitHub's anchor rule);
 - every ``docs/models.md#anchor`` named anywhere (docstrings included) is a heading of that page.
