@@ -207,12 +207,12 @@ def run_design_case(case, context) -> dict:
         optimiser_orbits=optimiser_orbits,
         verification_orbits=verification_orbits,
         orbit_period_s=period,
-        boundary_map=_boundary_map(study, model, tip_off, keys, lower, upper, integrator),
+        boundary_map=_boundary_map(study, model, tip_off, keys, lower, upper, integrator, show),
         wall_time_s=time.perf_counter() - started,
     )
 
 
-def _boundary_map(study, model, tip_off, keys, lower, upper, integrator):
+def _boundary_map(study, model, tip_off, keys, lower, upper, integrator, show: bool):
     """The exact P on a ``points × points`` grid of the two variables' bounds (None without a map)."""
     from aerostab.design.problem import DesignProblem
     from aerostab.design.requirement import exact_probability
@@ -232,10 +232,13 @@ def _boundary_map(study, model, tip_off, keys, lower, upper, integrator):
     x = np.linspace(lower[0], upper[0], settings.points)
     y = np.linspace(lower[1], upper[1], settings.points)
     probability = np.empty((len(y), len(x)))
-    for i, y_value in enumerate(y):
-        for j, x_value in enumerate(x):
-            e = problem.evaluate([x_value, y_value], jacobian=False)
-            probability[i, j] = exact_probability(e.cos_alpha_max, e.failed, study.design.requirement.alpha_star_deg)[0]
+    with tqdm(total=x.size * y.size, desc="boundary map", unit="point", file=sys.stderr, disable=not show) as bar:
+        for i, y_value in enumerate(y):
+            for j, x_value in enumerate(x):
+                e = problem.evaluate([x_value, y_value], jacobian=False)
+                alpha_star = study.design.requirement.alpha_star_deg
+                probability[i, j] = exact_probability(e.cos_alpha_max, e.failed, alpha_star)[0]
+                bar.update(1)
     return dict(x=x, y=y, probability=probability, realisations=int(settings.realisations))
 
 
