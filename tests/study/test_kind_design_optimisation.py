@@ -10,6 +10,7 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 import yaml
 from study_issues import study_issues as _issues
@@ -196,3 +197,26 @@ def test_an_interrupted_study_resumes_from_its_finished_cases(tmp_path, monkeypa
     resumed = aerostab.run_study(study, out=tmp_path / "out", resume=True)
     assert calls == ["α* = 25°"]  # the first case came from its checkpoint
     assert [case["requirement"]["alpha_star_deg"] for case in resumed.summary["cases"]] == [20.0, 25.0]
+
+
+def test_two_variables_with_a_boundary_map(tmp_path):
+    """Δx and J_n together: the cheapest Δx sits at the lowest J_n (P grows with d = Δx l b/J_n), and the
+    map's exact P grows with Δx and falls with J_n."""
+    from aerostab.results import read_table
+
+    study = _study(
+        **{
+            "design/variables/spacecraft.transverse_inertia_kg_m2": {"min": 0.008, "max": 0.03},
+            "design/boundary_map": {"points": 4, "realisations": 512, "seed": 3},
+        }
+    )
+    run = aerostab.run_study(study, out=tmp_path / "out")
+    case = run.summary["cases"][0]
+    assert case["status"] == "converged", case["message"]
+    assert case["held"] == {"spacecraft.transverse_inertia_kg_m2": "lower"}
+    assert case["optimum"]["spacecraft.transverse_inertia_kg_m2"] == pytest.approx(0.008)
+    table = read_table(tmp_path / "out" / "design_boundary_map.csv")
+    assert len(table["probability"]) == 16
+    p = table["probability"].reshape(4, 4)  # rows: J_n, columns: Δx
+    assert np.all(np.diff(p, axis=1) >= 0) and np.all(np.diff(p, axis=0) <= 0)
+    assert (tmp_path / "out" / "design_optimisation.png").is_file()
