@@ -1,0 +1,173 @@
+"""Resonances found in the motion itself: ω and λ from a simulated α(t), φ(t), the detunings of (17)
+and the jumps of the α envelope (``docs/models.md#resonances``). numpy only: post-processing of a
+kept history (e.g. a ``trajectory`` study's output).
+
+Estimators, on samples ``t`` [s], α [rad] and the spin angle φ [rad]
+(:func:`aerostab.dynamics.angle_of_attack_and_spin`):
+
+- **extrema of α**: sign changes of the sampled slope, each refined by the vertex of the parabola
+  through the three samples around it (error O(Δt³) for a smooth extremum);
+- **oscillation frequency ω**: ``2π/(t_{k+1} − t_k)`` between successive maxima of α, at the
+  midpoint of each period (the exact ``πβ/K`` of the elliptic solution (13) for the Lagrange top);
+- **mean spin rate λ**: the mean rate of the unwrapped φ over the same period,
+  ``(φ(t_{k+1}) − φ(t_k))/(t_{k+1} − t_k)`` (φ interpolated linearly at the refined maxima; the
+  small-α limit is (15));
+- **envelope**: α at each maximum (the swing of that period) and at the minima;
+- **detunings** ``m ω − n λ`` of each relation (17) of :data:`aerostab.analytic.resonance.RESONANCE_RELATIONS`;
+- **jumps**: the envelope changes by more than ``threshold_deg`` within ``window_s``; reported with
+  the time, the envelope before and after, and the relation whose detuning changes sign nearest.
+
+Limitation: φ is undefined where α passes through 0 (the flow along body x), and its unwrapping
+then jumps by π; λ of such a period is not the spin rate. Tested against the Lagrange top's
+elliptic solution in ``tests/unit/test_resonance_detection.py`` (α well away from 0).
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+#: ``(name, m, n)`` of the resonance relations (17), as :data:`aerostab.analytic.resonance.RESONANCE_RELATIONS`
+#: (repeated here without JAX: tests check that the two agree).
+RELATIONS = (
+    ("omega=-4lambda", 1, -4),
+    ("3omega=4lambda", 3, 4),
+    ("omega=2lambda", 1, 2),
+    ("omega=4lambda", 1, 4),
+)
+
+
+class Extrema(NamedTuple):
+    """Refined extrema of a sampled signal: times [s] and values."""
+
+    t: np.ndarray
+    value: np.ndarray
+
+
+def extrema(t, x, kind: str = "max") -> Extrema:
+    """Local maxima (``kind="max"``) or minima of samples ``x(t)``, refined by a parabola through three samples."""
+    t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
+    sign = 1.0 if kind == "max" else -1.0
+    y = sign * x
+    inner = np.flatnonzero((y[1:-1] > y[:-2]) & (y[1:-1] >= y[2:])) + 1
+    h0, h2 = t[inner - 1] - t[inner], t[inner + 1] - t[inner]
+    r0, r2 = y[inner - 1] - y[inner], y[inner + 1] - y[inner]
+    # y ≈ y1 + b (t − t1) + c (t − t1)² through the three samples; the vertex at t1 − b/(2c)
+    c = (r2 / h2 - r0 / h0) / (h2 - h0)
+    b = r2 / h2 - c * h2
+    curved = c < 0.0
+    dt = np.where(curved, np.clip(-b / (2.0 * np.where(curved, c, -1.0)), h0, h2), 0.0)
+    peak = y[inner] + b * dt + c * dt * dt
+    return Extrema(t[inner] + dt, sign * np.where(curved, peak, y[inner]))
+
+
+class MotionFrequencies(NamedTuple):
+    """Per α period (between successive maxima): midpoint time, ω, λ and the envelope.
+
+    Attributes:
+        t_s: midpoint of each period [s].
+        omega_rad_s: oscillation frequency ω [rad/s].
+        lambda_rad_s: mean spin rate λ [rad/s].
+        alpha_max_rad: α at the maximum that ends the period [rad] (the envelope).
+        alpha_min_rad: the smallest α within the period [rad].
+        maxima: the refined maxima of α.
+    """
+
+    t_s: np.ndarray
+    omega_rad_s: np.ndarray
+    lambda_rad_s: np.ndarray
+    alpha_max_rad: np.ndarray
+    alpha_min_rad: np.ndarray
+    maxima: Extrema
+
+
+def motion_frequencies(t, alpha, phi) -> MotionFrequencies:
+    """ω, λ and the α envelope per period of a sampled motion (module notes). Needs ≥ 2 maxima of α."""
+    t, alpha = np.asarray(t, dtype=float), np.asarray(alpha, dtype=float)
+    phi_unwrapped = np.unwrap(np.asarray(phi, dtype=float))
+    maxima = extrema(t, alpha, "max")
+    if maxima.t.size < 2:
+        raise ValueError(f"need at least two maxima of α to measure a period, found {maxima.t.size}")
+    start, stop = maxima.t[:-1], maxima.t[1:]
+    period = stop - start
+    phi_at = np.interp(maxima.t, t, phi_unwrapped)
+    minima = extrema(t, alpha, "min")
+    alpha_min = np.array(
+        [
+            np.min(minima.value[(minima.t > a) & (minima.t < b)], initial=np.inf)
+            if np.any((minima.t > a) & (minima.t < b))
+            else np.min(alpha[(t >= a) & (t <= b)])
+            for a, b in zip(start, stop, strict=True)
+        ]
+    )
+    return MotionFrequencies(
+        t_s=0.5 * (start + stop),
+        omega_rad_s=2.0 * math.pi / period,
+        lambda_rad_s=np.diff(phi_at) / period,
+        alpha_max_rad=maxima.value[1:],
+        alpha_min_rad=alpha_min,
+        maxima=maxima,
+    )
+
+
+def detunings(frequencies: MotionFrequencies) -> dict[str, np.ndarray]:
+    """``m ω − n λ`` [rad/s] per period for each relation (17) (name → array)."""
+    return {name: m * frequencies.omega_rad_s - n * frequencies.lambda_rad_s for name, m, n in RELATIONS}
+
+
+class Jump(NamedTuple):
+    """An amplitude jump of α: where it happens, the envelope before and after, and the nearest resonance."""
+
+    t_s: float
+    envelope_before_deg: float
+    envelope_after_deg: float
+    relation: str | None
+
+
+def amplitude_jumps(frequencies: MotionFrequencies, threshold_deg: float, window_s: float) -> list[Jump]:
+    """Jumps of the envelope (α at the maxima) by more than ``threshold_deg`` within ``window_s``.
+
+    For each period end k, the envelope is compared with the one ``window_s`` earlier; a run of
+    periods that exceed the threshold is one jump, reported at its first period. ``relation`` is the
+    relation (17) whose detuning changes sign closest in time to the jump within ``window_s``
+    (None when none does).
+    """
+    t = frequencies.t_s
+    envelope = np.rad2deg(frequencies.alpha_max_rad)
+    tuned = detunings(frequencies)
+    jumps, k = [], 0
+    while k < t.size:
+        earlier = np.flatnonzero(t <= t[k] - window_s)
+        if earlier.size:
+            before_index = earlier[-1]
+            change = envelope[k] - envelope[before_index]
+            if abs(change) > threshold_deg:
+                end = k
+                while end + 1 < t.size and abs(envelope[end + 1] - envelope[before_index]) > threshold_deg:
+                    end += 1
+                jumps.append(
+                    Jump(
+                        float(t[k]),
+                        float(envelope[before_index]),
+                        float(envelope[end]),
+                        _nearest_crossing(t, tuned, float(t[k]), window_s),
+                    )
+                )
+                k = end + 1
+                continue
+        k += 1
+    return jumps
+
+
+def _nearest_crossing(t, tuned, t_jump, window_s):
+    best, best_distance = None, math.inf
+    for name, values in tuned.items():
+        crossings = np.flatnonzero(np.sign(values[1:]) != np.sign(values[:-1]))
+        for index in crossings:
+            # linear interpolation of the zero between the two periods
+            a, b = values[index], values[index + 1]
+            t_zero = t[index] + (t[index + 1] - t[index]) * a / (a - b)
+            distance = abs(t_zero - t_jump)
+            if distance <= window_s and distance < best_distance:
+                best, best_distance = name, distance
+    return best
