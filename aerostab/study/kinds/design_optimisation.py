@@ -49,7 +49,7 @@ OUTPUTS_DOC = """\
 """
 
 
-def _study_value(study, key: str) -> float:
+def study_value(study, key: str) -> float:
     """The study's own value of a design variable, in the unit its key names."""
     from aerostab.study.build import box_parameters
 
@@ -66,8 +66,9 @@ def _study_value(study, key: str) -> float:
     return float(box["inertia_kg_m2"][axis, axis])
 
 
-def _value(study, keys, values, key):
-    return float(values[keys.index(key)]) if key in keys else _study_value(study, key)
+def design_value(study, keys, values, key):
+    """The value of ``key`` in a design: the design's where it is a variable, else the study's own."""
+    return float(values[keys.index(key)]) if key in keys else study_value(study, key)
 
 
 def design_parameter(study, keys, values) -> float:
@@ -75,7 +76,7 @@ def design_parameter(study, keys, values) -> float:
     from aerostab.study.build import box_parameters
 
     box = box_parameters(study.spacecraft)
-    dx = _value(study, keys, values, "spacecraft.cp_offset_m")
+    dx = design_value(study, keys, values, "spacecraft.cp_offset_m")
     inertia = np.diag(box["inertia_kg_m2"]).copy()
     if "spacecraft.transverse_inertia_kg_m2" in keys:
         inertia[1] = inertia[2] = values[keys.index("spacecraft.transverse_inertia_kg_m2")]
@@ -96,7 +97,7 @@ def analytic_design(study, keys, values) -> dict | None:
         return None
     rate_key = "initial.rates.sigma_deg_s" if rates.law == "rayleigh" else "initial.rates.max_deg_s"
     box = box_parameters(study.spacecraft)
-    altitude = _value(study, keys, values, "orbit.altitude_km")
+    altitude = design_value(study, keys, values, "orbit.altitude_km")
     q = float(
         circular_flow(
             study.environment.atmosphere, [altitude], study.orbit.mu_m3_s2, study.orbit.earth_radius_km * 1e3
@@ -114,14 +115,14 @@ def analytic_design(study, keys, values) -> dict | None:
     d = design_parameter(study, keys, values)
     new = list(values)
     if "spacecraft.cp_offset_m" in keys:
-        rate = math.radians(_value(study, keys, values, rate_key))
+        rate = math.radians(design_value(study, keys, values, rate_key))
         required = (
             design.required_design_parameter_rayleigh
             if rates.law == "rayleigh"
             else (design.required_design_parameter_uniform)
         )
         d_required = float(required(rate, *args))
-        dx = d_required / d * _value(study, keys, values, "spacecraft.cp_offset_m")
+        dx = d_required / d * design_value(study, keys, values, "spacecraft.cp_offset_m")
         new[keys.index("spacecraft.cp_offset_m")] = dx
         inside = abs(dx) <= 0.5 * box["length_m"]
         return dict(

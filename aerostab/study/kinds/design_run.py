@@ -16,7 +16,7 @@ from tqdm import tqdm
 
 from aerostab.montecarlo.checkpoints import MANIFEST, check_resumable, dotted_inputs, write_atomically
 from aerostab.study.kinds.base import KindOutputs
-from aerostab.study.kinds.design_optimisation import _study_value, _value, analytic_design, design_parameter
+from aerostab.study.kinds.design_optimisation import analytic_design, design_parameter, design_value, study_value
 from aerostab.study.kinds.design_sections import CERTIFICATE_REALISATIONS, objective_weights
 
 #: Relative step of the central-difference check of the sensitivities (of the value, or of the bounds' span).
@@ -100,7 +100,7 @@ def run_design_case(case, context) -> dict:
     upper = np.array([b.max for b in bounds])
     start = np.array(
         [
-            b.start if b.start is not None else min(max(_study_value(study, key), b.min), b.max)
+            b.start if b.start is not None else min(max(study_value(study, key), b.min), b.max)
             for key, b in zip(keys, bounds, strict=True)
         ]
     )
@@ -300,7 +300,7 @@ def _case_summary(run) -> dict:
         best=values if status in ("infeasible", "iterations_exhausted") else None,
         held=run["held"],
         d_m_per_kg=design_parameter(study, keys, run["design"]),
-        altitude_km=_value(study, keys, run["design"], "orbit.altitude_km"),
+        altitude_km=design_value(study, keys, run["design"], "orbit.altitude_km"),
         verification=_verification_entry(main),
         tightness=None,
         analytic_design=None,
