@@ -626,8 +626,11 @@ def overrides(draw, name):
 # The property
 
 #: One part of a dotted key as the user wrote it (``altitude_km``, ``rates[0]``, ``1``, ``é``, ``my key``): words
-#: without '.' or ': ', spaces between them.
-_SEGMENT = r"(?:[^\s:.]|:(?! ))+(?: +(?:[^\s:.]|:(?! ))+)*"
+#: without '.' or ': ', spaces between them; or, for a key that holds a dot, ': ', a line break or surrounding
+#: blanks, the key quoted as Python's repr (:func:`aerostab.study.errors.shown_key`).
+_WORDS = r"(?:[^\s:.]|:(?! ))+(?: +(?:[^\s:.]|:(?! ))+)*"
+_QUOTED = r"'(?:[^'\\]|\\.)*'" + "|" + r'"(?:[^"\\]|\\.)*"'
+_SEGMENT = rf"(?:{_WORDS}|{_QUOTED})"
 _KEY = rf"{_SEGMENT}(?:\.{_SEGMENT})*"
 _CASE = r"(?:(?:cases\[\d+\]|sweep) \(.*\): )?"
 _WHERE = rf"{_CASE}(?:{_KEY}|\(top level\)|--set .*?)"
