@@ -17,9 +17,10 @@ Estimators, on samples ``t`` [s], α [rad] and the spin angle φ [rad]
 - **jumps**: the envelope changes by more than ``threshold_deg`` within ``window_s``; reported with
   the time, the envelope before and after, and the relation whose detuning changes sign nearest.
 
-Limitation: φ is undefined where α passes through 0 (the flow along body x), and its unwrapping
-then jumps by π; λ of such a period is not the spin rate. Tested against the Lagrange top's
-elliptic solution in ``tests/unit/test_resonance_detection.py`` (α well away from 0).
+φ is undefined where α passes through 0 (the flow along body x), and close to it φ turns fast: a
+step of more than a quarter turn between two samples is not resolved (the unwrapping may have gone
+either way), so λ of that period is NaN, and so are its detunings; sample more finely to resolve it.
+Tested against the Lagrange top's elliptic solution in ``tests/unit/test_resonance_detection.py``.
 """
 
 import math
@@ -91,6 +92,10 @@ def motion_frequencies(t, alpha, phi) -> MotionFrequencies:
     start, stop = maxima.t[:-1], maxima.t[1:]
     period = stop - start
     phi_at = np.interp(maxima.t, t, phi_unwrapped)
+    # a step of φ over a quarter turn between two samples is not resolved (α passed close to 0):
+    # the unwrapped φ may have gone either way, so λ of that period is unknown (NaN)
+    unresolved = t[1:][np.abs(np.diff(phi_unwrapped)) > 0.5 * math.pi]
+    blind = np.array([np.any((unresolved > a) & (unresolved <= b)) for a, b in zip(start, stop, strict=True)])
     minima = extrema(t, alpha, "min")
     alpha_min = np.array(
         [
@@ -103,7 +108,7 @@ def motion_frequencies(t, alpha, phi) -> MotionFrequencies:
     return MotionFrequencies(
         t_s=0.5 * (start + stop),
         omega_rad_s=2.0 * math.pi / period,
-        lambda_rad_s=np.diff(phi_at) / period,
+        lambda_rad_s=np.where(blind, np.nan, np.diff(phi_at) / period),
         alpha_max_rad=maxima.value[1:],
         alpha_min_rad=alpha_min,
         maxima=maxima,
@@ -162,7 +167,8 @@ def amplitude_jumps(frequencies: MotionFrequencies, threshold_deg: float, window
 def _nearest_crossing(t, tuned, t_jump, window_s):
     best, best_distance = None, math.inf
     for name, values in tuned.items():
-        crossings = np.flatnonzero(np.sign(values[1:]) != np.sign(values[:-1]))
+        known = np.isfinite(values[1:]) & np.isfinite(values[:-1])
+        crossings = np.flatnonzero(known & (np.sign(values[1:]) != np.sign(values[:-1])))
         for index in crossings:
             # linear interpolation of the zero between the two periods
             a, b = values[index], values[index + 1]

@@ -129,3 +129,16 @@ def test_no_jump_in_a_steady_or_slowly_drifting_envelope():
     drifting = 30.0 + 5.0 * t / 20000.0  # 5° over the run: below 20° in any window
     frequencies = _frequencies(t, drifting, np.full(t.shape, 0.02), np.full(t.shape, 0.003))
     assert amplitude_jumps(frequencies, threshold_deg=20.0, window_s=2000.0) == []
+
+
+def test_a_spin_angle_step_that_sampling_cannot_resolve_gives_no_lambda():
+    """Close to α = 0 the spin angle turns by about π between two samples: λ of that period is unknown."""
+    t = np.arange(0.0, 3000.0, 1.0)
+    alpha = 0.3 + 0.2 * np.cos(2 * np.pi * t / 500.0)
+    phi = 0.001 * t
+    phi[(t >= 1200.0)] += 3.0  # a jump of 3 rad at t = 1200 s, inside the third period
+    measured = motion_frequencies(t, alpha, phi)
+    blind = (measured.t_s - 250.0 < 1200.0) & (measured.t_s + 250.0 >= 1200.0)
+    assert np.all(np.isnan(measured.lambda_rad_s[blind])) and blind.sum() == 1
+    assert measured.lambda_rad_s[~blind] == pytest.approx(0.001)
+    assert np.all(np.isnan(detunings(measured)["omega=2lambda"][blind]))
