@@ -53,7 +53,7 @@ def no_simulation(monkeypatch):
     def _must_not_run(*args, **kwargs):
         raise AssertionError("the simulation ran although --out should have been refused first")
 
-    monkeypatch.setattr(trajectory, "_run_case", _must_not_run)
+    monkeypatch.setattr(trajectory, "run_trajectory_case", _must_not_run)
 
 
 def snapshot(root: Path) -> dict:
@@ -259,7 +259,7 @@ def test_second_run_is_refused_without_overwrite_and_replaces_with_it(tmp_path, 
     capsys.readouterr()
 
     with monkeypatch.context() as patch:
-        patch.setattr(trajectory, "_run_case", lambda *a, **k: pytest.fail("ran although refused"))
+        patch.setattr(trajectory, "run_trajectory_case", lambda *a, **k: pytest.fail("ran although refused"))
         err = refused(["run", str(study_file), "--out", str(out)], capsys)
     assert f"--out {out}: holds the results of an earlier run; add --overwrite" in err
     assert snapshot(out) == first  # byte for byte
@@ -330,14 +330,14 @@ def test_checkpoint_beside_that_is_not_a_folder_is_refused(tmp_path):
 
 def test_target_appearing_during_the_run_is_not_replaced(tmp_path, study_file, capsys, monkeypatch):
     out = tmp_path / "out"
-    real_run_case = trajectory._run_case
+    real_run_case = trajectory.run_trajectory_case
 
     def user_creates_the_folder_meanwhile(*args, **kwargs):
         out.mkdir(exist_ok=True)
         (out / "data.csv").write_bytes(USER_BYTES)
         return real_run_case(*args, **kwargs)
 
-    monkeypatch.setattr(trajectory, "_run_case", user_creates_the_folder_meanwhile)
+    monkeypatch.setattr(trajectory, "run_trajectory_case", user_creates_the_folder_meanwhile)
     assert cli.main(["run", str(study_file), "--out", str(out)]) == 1
     err = capsys.readouterr().err
     kept = tmp_path / f"out.new-{os.getpid()}"
@@ -351,7 +351,7 @@ def test_failed_run_removes_the_parent_folders_it_made(tmp_path, study_file, cap
     def boom(*args, **kwargs):
         raise RuntimeError("simulated failure inside the run")
 
-    monkeypatch.setattr(trajectory, "_run_case", boom)
+    monkeypatch.setattr(trajectory, "run_trajectory_case", boom)
     assert cli.main(["run", str(study_file), "--out", str(tmp_path / "a" / "b" / "out")]) == 1
     assert "simulated failure" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["my.yaml"]

@@ -13,6 +13,7 @@ from aerostab.study.kinds.design_optimisation import DesignOptimisationKind
 from aerostab.study.kinds.hysteresis import HysteresisKind
 from aerostab.study.kinds.moment_characteristic import MomentCharacteristicKind
 from aerostab.study.kinds.orbit_decay import OrbitDecayKind
+from aerostab.study.kinds.resonance import ResonanceKind
 from aerostab.study.kinds.torque_ratio import TorqueRatioKind
 from aerostab.study.kinds.trajectory import TrajectoryKind
 
@@ -35,6 +36,7 @@ register_kind(TorqueRatioKind())
 register_kind(DesignBoundKind())
 register_kind(DesignOptimisationKind())
 register_kind(CriticalRatesKind())
+register_kind(ResonanceKind())
 register_kind(OrbitDecayKind())
 register_kind(BdotKind())
 register_kind(HysteresisKind())
@@ -50,6 +52,7 @@ __all__ = [
     "KindOutputs",
     "MomentCharacteristicKind",
     "OrbitDecayKind",
+    "ResonanceKind",
     "RunContext",
     "StudyKind",
     "TorqueRatioKind",

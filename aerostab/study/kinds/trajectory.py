@@ -139,7 +139,7 @@ class TrajectoryKind(StudyKind):
             disable=None if context.progress is None else not context.progress,
         )
         for case in bar:
-            per_case.append(_run_case(case.study))
+            per_case.append(run_trajectory_case(case.study))
         return _outputs([case.label for case in cases], per_case)
 
     def plot(self, results_dir):
@@ -148,7 +148,8 @@ class TrajectoryKind(StudyKind):
         return [plot_trajectory(results_dir)]
 
 
-def _run_case(study) -> dict:
+def run_trajectory_case(study) -> dict:
+    """One case's trajectory (fixed initial rates): the dense output columns and its reductions."""
     import jax
 
     from aerostab.simulate import interpolate_history

@@ -1,0 +1,89 @@
+"""Figure of a ``resonance`` results folder: the α envelope through the descent (paper Fig. 4) and the
+detunings of (17) measured in the motion against altitude, with the critical altitudes of (19)–(21)."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from aerostab.results import read_table
+
+#: Relation → label with the paper's equation of its critical rate.
+_RELATION_LABELS = {
+    "omega=-4lambda": "ω = −4λ (19)",
+    "3omega=4lambda": "3ω = 4λ (19)",
+    "omega=2lambda": "ω = 2λ (20)",
+    "omega=4lambda": "ω = 4λ (21)",
+}
+
+
+def plot_resonance(results_dir, file_name: str = "resonance.png") -> Path:
+    """Draw ``resonance.png`` from ``resonance_periods.csv`` and ``summary.json`` (the first case's panels on top)."""
+    results_dir = Path(results_dir)
+    summary = json.loads((results_dir / "summary.json").read_text(encoding="utf-8"))
+    periods = read_table(results_dir / "resonance_periods.csv")
+    cases = summary["cases"]
+    figure = Figure(figsize=(12.0, 4.6 * len(cases)), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = np.atleast_2d(figure.subplots(len(cases), 2))
+    for (left, right), case in zip(axes, cases, strict=True):
+        rows = periods["label"] == case["label"]
+        t_h = periods["t_s"][rows] / 3600.0
+        left.fill_between(
+            t_h,
+            periods["alpha_min_deg"][rows],
+            periods["alpha_max_deg"][rows],
+            color="C0",
+            alpha=0.35,
+            lw=0,
+            label="α between its minimum and maximum of each period",
+        )
+        left.plot(t_h, periods["alpha_max_deg"][rows], color="C0", lw=1.0)
+        for jump in case["jumps"]:
+            left.axvline(jump["t_s"] / 3600.0, color="C3", ls="--", lw=1.2)
+            left.annotate(
+                f"jump at H = {jump['altitude_km']:.1f} km\n{jump['envelope_before_deg']:.0f}° → "
+                f"{jump['envelope_after_deg']:.0f}°",
+                (jump["t_s"] / 3600.0, 90.0),
+                xytext=(6, 0),
+                textcoords="offset points",
+                color="C3",
+                fontsize=8,
+            )
+        left.set_ylim(0.0, 180.0)
+        left.set_xlabel("time t [h]")
+        left.set_ylabel("angle of attack α [deg]")
+        left.set_title(f"Descent with initial roll rate {case['roll_rate_deg_s']:g} °/s (cf. paper Fig. 4)")
+        height = left.twinx()
+        height.plot(t_h, periods["altitude_km"][rows], color="black", lw=1.0, label="altitude H")
+        height.set_ylabel("altitude H [km]")
+        handles = left.get_legend_handles_labels()[0] + height.get_legend_handles_labels()[0]
+        left.legend(handles=handles, fontsize=8, loc="upper left")
+
+        altitude = periods["altitude_km"][rows]
+        for index, (relation, label) in enumerate(_RELATION_LABELS.items()):
+            right.plot(
+                altitude,
+                periods[f"detuning_{relation}_deg_s"][rows],
+                ".",
+                ms=2.5,
+                color=f"C{index}",
+                label=f"{label}: m·ω − n·λ",
+            )
+            for km in case["critical_altitudes_km"].get(relation, []):
+                right.axvline(km, color=f"C{index}", ls=":", lw=1.2)
+        for jump in case["jumps"]:
+            right.axvline(jump["altitude_km"], color="C3", ls="--", lw=1.2)
+        right.axhline(0.0, color="black", lw=0.8)
+        right.set_xlim(altitude.max(), altitude.min())  # the descent runs left to right
+        right.set_xlabel("altitude H [km] (descending)")
+        right.set_ylabel("detuning m·ω − n·λ [°/s], measured in the motion")
+        right.set_title(
+            "Detunings of (17) in the motion\n(dotted: the roll rate meets (19)–(21); dashed: jump)", fontsize=10
+        )
+        right.legend(fontsize=8, loc="best", markerscale=3)
+    path = results_dir / file_name
+    figure.savefig(path, dpi=110)
+    return path

@@ -1,0 +1,192 @@
+"""Study kind ``resonance``: resonances found in a simulated descent (paper Figs. 4, 5; ``docs/models.md#resonances``).
+
+Per case (one trajectory with fixed initial rates, usually on a decaying orbit):
+
+1. the trajectory (:func:`aerostab.study.kinds.trajectory.run_trajectory_case`), dense output every
+   ``simulation.output_step_s``;
+2. per α period, measured in the motion (:mod:`aerostab.resonance_detection`): the oscillation
+   frequency ω, the mean spin rate λ, the envelope of α and the detunings ``m ω − n λ`` of (17);
+3. the jumps of the envelope by more than ``resonance.threshold_deg`` within
+   ``resonance.window_orbits`` orbits, each with its altitude and the relation whose detuning
+   crosses zero nearest in time (see the module's caveat on λ where α passes close to 0);
+4. the altitudes where the case's initial roll rate ``initial.rates.deg_s.x`` meets each critical
+   curve (19)–(21) over the altitudes the run descends through (closed form, circular flow).
+
+Only the per-period table is written (a few hundred rows per day), never the dense history.
+"""
+
+import math
+import sys
+
+import numpy as np
+from tqdm import tqdm
+
+from aerostab.study.errors import format_value
+from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
+from aerostab.study.kinds.trajectory import KEPT_STEP_BYTES
+from aerostab.study.limits import SizeEstimate
+from aerostab.study.schema import Section, option
+
+#: Relations (17) and the paper's equation of their critical rate.
+EQUATION = {"omega=-4lambda": "(19)", "3omega=4lambda": "(19)", "omega=2lambda": "(20)", "omega=4lambda": "(21)"}
+
+OUTPUTS_DOC = """\
+- `resonance_periods.csv`: one row per α period (between successive maxima) and case: `label, t_s,
+  altitude_km, omega_deg_s, lambda_deg_s, alpha_max_deg, alpha_min_deg` and one column
+  `detuning_<relation>_deg_s` per relation (17) (NaN where λ is unresolved).
+- `resonance_jumps.csv`: one row per jump: `label, t_s, altitude_km, relation, envelope_before_deg,
+  envelope_after_deg`.
+- `resonance.png`: the envelope of α against time with the altitude (paper Fig. 4), the jumps
+  marked; the detunings against altitude with the altitudes where the roll rate meets (19)–(21).
+- `summary.json`: `cases`: per case `{label, roll_rate_deg_s, jumps: [{t_s, altitude_km, relation,
+  envelope_before_deg, envelope_after_deg}], critical_altitudes_km: {relation: [km, ...]},
+  periods, final_altitude_km, alpha_max_deg}`.
+"""
+
+
+class ResonanceSection(Section):
+    """How a jump of the α envelope is recognised, and the grid of the critical curves."""
+
+    threshold_deg: float = option(20.0, gt=0, le=180, description="A jump changes the envelope by more than this ...")
+    window_orbits: float = option(3.0, gt=0, le=100, description="... within this many orbits.")
+    altitude_step_km: float = option(
+        0.1, gt=0, le=10, description="Step of the altitude grid on which the critical curves (19)–(21) are met."
+    )
+
+
+class ResonanceKind(StudyKind):
+    name = "resonance"
+    description = "resonances in a simulated descent: ω, λ and the detunings of (17) measured, jumps of α (Figs. 4, 5)"
+    sections = {"resonance": ResonanceSection}
+    common_sections = ("spacecraft", "orbit", "environment", "initial", "simulation")
+    outputs_doc = OUTPUTS_DOC
+
+    def check(self, sections):
+        initial = sections.get("initial")
+        if initial is not None and initial.rates.law != "fixed":
+            return [
+                (
+                    "initial.rates.law",
+                    f"the resonance kind follows one motion: needs fixed, got {format_value(initial.rates.law)}",
+                )
+            ]
+        return []
+
+    def size_estimate(self, cases) -> SizeEstimate:
+        """Steps of each trajectory and its kept history (as the trajectory kind)."""
+        total = SizeEstimate(drivers={"work": "simulation.horizon_s", "memory": "simulation.horizon_s"})
+        for case in cases:
+            simulation = case.study.simulation
+            steps = math.ceil(simulation.horizon_s / simulation.step_s)
+            total += SizeEstimate(lane_steps=float(steps), memory_bytes=float(steps) * KEPT_STEP_BYTES)
+        return total
+
+    def run(self, cases, context: RunContext) -> KindOutputs:
+        show = sys.stderr.isatty() if context.progress is None else bool(context.progress)
+        runs = [
+            _run_case(case) for case in tqdm(cases, desc="resonance", unit="case", file=sys.stderr, disable=not show)
+        ]
+        return _outputs(runs)
+
+    def plot(self, results_dir):
+        from aerostab.plotting.resonance import plot_resonance
+
+        return [plot_resonance(results_dir)]
+
+
+def _critical_altitudes(study, altitudes_km, roll_deg_s) -> dict[str, list[float]]:
+    """Where ``roll_deg_s`` meets each critical curve (19)–(21) within ``altitudes_km``."""
+    from aerostab.study.build import box_parameters, circular_flow
+    from aerostab.study.kinds.critical_rates import _compiled, critical_curves, crossing_altitudes
+
+    box = box_parameters(study.spacecraft)
+    flow = circular_flow(
+        study.environment.atmosphere, altitudes_km, study.orbit.mu_m3_s2, study.orbit.earth_radius_km * 1e3
+    )
+    m_nk = float(_compiled()[0](box["side_ratio"]))
+    _, rates = critical_curves(
+        box, flow["dynamic_pressure_Pa"], m_nk, box["inertia_x_kg_m2"] / box["transverse_inertia_kg_m2"]
+    )
+    return {
+        name: crossing_altitudes(altitudes_km, np.rad2deg(np.asarray(value)), roll_deg_s)
+        for name, value in rates.items()
+    }
+
+
+def _run_case(case) -> dict:
+    from aerostab.resonance_detection import amplitude_jumps, detunings, motion_frequencies
+    from aerostab.study.kinds.trajectory import run_trajectory_case
+
+    study = case.study
+    trajectory = run_trajectory_case(study)
+    columns = trajectory["columns"]
+    t, altitude = columns["t_s"], columns["altitude_km"]
+    finite = np.isfinite(columns["alpha_deg"])
+    frequencies = motion_frequencies(
+        t[finite], np.deg2rad(columns["alpha_deg"][finite]), np.deg2rad(columns["phi_deg"][finite])
+    )
+    orbit = study.orbit
+    radius_m = orbit.earth_radius_km * 1e3 + orbit.altitude_km * 1e3
+    period_s = 2.0 * math.pi * math.sqrt(radius_m**3 / orbit.mu_m3_s2)
+    section = study.resonance
+    jumps = amplitude_jumps(frequencies, section.threshold_deg, section.window_orbits * period_s)
+    step = section.altitude_step_km
+    low, high = float(np.nanmin(altitude)), float(np.nanmax(altitude))
+    grid = np.arange(math.floor(low / step) * step, high + step, step)
+    roll = float(study.initial.rates.deg_s.x)
+    return dict(
+        label=case.label,
+        roll_rate_deg_s=roll,
+        periods=dict(
+            t_s=frequencies.t_s,
+            altitude_km=np.interp(frequencies.t_s, t, altitude),
+            omega_deg_s=np.rad2deg(frequencies.omega_rad_s),
+            lambda_deg_s=np.rad2deg(frequencies.lambda_rad_s),
+            alpha_max_deg=np.rad2deg(frequencies.alpha_max_rad),
+            alpha_min_deg=np.rad2deg(frequencies.alpha_min_rad),
+            **{f"detuning_{name}_deg_s": np.rad2deg(v) for name, v in detunings(frequencies).items()},
+        ),
+        jumps=[
+            dict(
+                t_s=jump.t_s,
+                altitude_km=float(np.interp(jump.t_s, t, altitude)),
+                relation=jump.relation,
+                envelope_before_deg=jump.envelope_before_deg,
+                envelope_after_deg=jump.envelope_after_deg,
+            )
+            for jump in jumps
+        ],
+        critical_altitudes_km=_critical_altitudes(study, grid, roll),
+        final_altitude_km=trajectory["final_altitude_km"],
+        alpha_max_deg=trajectory["alpha_max_deg"],
+    )
+
+
+def _outputs(runs) -> KindOutputs:
+    periods = {"label": np.concatenate([np.full(len(r["periods"]["t_s"]), r["label"], dtype=object) for r in runs])}
+    for name in runs[0]["periods"]:
+        periods[name] = np.concatenate([r["periods"][name] for r in runs])
+    jump_rows = [(r["label"], jump) for r in runs for jump in r["jumps"]]
+    jumps_table = dict(
+        label=np.array([label for label, _ in jump_rows], dtype=object),
+        **{
+            key: np.array([jump[key] for _, jump in jump_rows], dtype=object if key == "relation" else float)
+            for key in ("t_s", "altitude_km", "relation", "envelope_before_deg", "envelope_after_deg")
+        },
+    )
+    cases = [
+        dict(
+            label=r["label"],
+            roll_rate_deg_s=r["roll_rate_deg_s"],
+            jumps=r["jumps"],
+            critical_altitudes_km=r["critical_altitudes_km"],
+            periods=int(len(r["periods"]["t_s"])),
+            final_altitude_km=r["final_altitude_km"],
+            alpha_max_deg=r["alpha_max_deg"],
+        )
+        for r in runs
+    ]
+    return KindOutputs(
+        summary=dict(n_cases=len(cases), cases=cases),
+        tables={"resonance_periods.csv": periods, "resonance_jumps.csv": jumps_table},
+    )

@@ -1,0 +1,59 @@
+# The study as it was run: every default filled in, --set overrides applied.
+# The sections are those of the first case; `cases` lists each case with what differs from it.
+# Running this file again gives the same cases.
+name: fig4-resonance
+kind: resonance
+description: |
+  SamSat-218D descending from 270 km, alpha0 = 30 deg, roll 0.4 and 0.2 deg/s: the alpha envelope, the jumps, and the detunings of (17) measured in the motion beside the critical altitudes of (19)-(21).
+confirm_large_run: false
+spacecraft:
+  preset: samsat-218d
+  size_m: [0.3, 0.1, 0.1]
+  mass_kg: 2.0
+  inertia_kg_m2: [0.005, 0.025, 0.025]
+  cp_offset_m: 0.05
+  drag_coefficient: 2.2
+orbit:
+  altitude_km: 270.0
+  inclination_deg: 51.6
+  raan_deg: 0.0
+  decay: true
+  mu_m3_s2: 398600441800000.0
+  earth_radius_km: 6371.0
+  epoch: '2026-01-01'
+environment:
+  atmosphere: gost4401-81
+  corotation: false
+  torques: [aerodynamic, gravity_gradient]
+  magnetic_field: none
+  residual_dipole_A_m2:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+initial:
+  alpha0_deg: 30.0
+  plane_angle_deg: 0.0
+  rates:
+    law: fixed
+    frame: orbital
+    deg_s:
+      x: 0.4
+      y: 0.0
+      z: 0.0
+simulation:
+  horizon_s: 200000.0
+  method: rk4
+  step_s: 2.0
+  output_step_s: 1.0
+  locate_face_crossings: true
+resonance:
+  threshold_deg: 20.0
+  window_orbits: 3.0
+  altitude_step_km: 0.1
+cases:
+- label: roll 0.4 °/s
+- label: roll 0.2 °/s
+  initial:
+    rates:
+      deg_s:
+        x: 0.2
