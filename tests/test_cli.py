@@ -167,7 +167,7 @@ def _boom(*args, **kwargs):
 @pytest.mark.parametrize("where", ["simulation", "plot"])
 def test_failure_inside_the_run_exits_1_and_leaves_no_folder(tmp_path, good_file, monkeypatch, capsys, where):
     if where == "simulation":
-        monkeypatch.setattr(trajectory, "_run_case", _boom)
+        monkeypatch.setattr(trajectory, "run_trajectory_case", _boom)
     else:  # after the tables were written into the partial folder
         monkeypatch.setattr(trajectory.TrajectoryKind, "plot", _boom)
     status = cli.main(["run", str(good_file), "--out", str(tmp_path / "out")])
@@ -184,7 +184,7 @@ def test_failure_keeps_a_previous_result(tmp_path, good_file, monkeypatch, capsy
     provenance = '{"aerostab_version": "0.1.0", "files": ["provenance.json", "summary.json"]}'
     (out / "provenance.json").write_text(provenance)
     (out / "summary.json").write_text("{}")
-    monkeypatch.setattr(trajectory, "_run_case", _boom)
+    monkeypatch.setattr(trajectory, "run_trajectory_case", _boom)
     assert cli.main(["--traceback", "run", str(good_file), "--out", str(out), "--overwrite"]) == 1
     assert "Traceback" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == ["provenance.json", "summary.json"]

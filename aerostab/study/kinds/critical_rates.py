@@ -49,6 +49,11 @@ def _compiled():
     return jax.jit(moment.fit_coefficient_m_nk), jax.jit(curves)
 
 
+def fitted_m_nk(side_ratio: float) -> float:
+    """m_nk of the sinusoidal fit (7) for a box of side ratio k_s (paper eq. (7))."""
+    return float(_compiled()[0](side_ratio))
+
+
 def critical_curves(box: dict, pressure_Pa, m_nk: float, inertia_ratio_x: float):
     """ω_a and ω_xkr of each relation [rad/s] at the dynamic pressures ``pressure_Pa``, for a box_parameters dict."""
     return _compiled()[1](
@@ -134,7 +139,7 @@ class CriticalRatesKind(StudyKind):
             flow = circular_flow(study.environment.atmosphere, altitudes_km)
             k_s = box["side_ratio"]
             inertia_ratio_x = box["inertia_x_kg_m2"] / box["transverse_inertia_kg_m2"]
-            m_nk = float(_compiled()[0](k_s))
+            m_nk = fitted_m_nk(k_s)
             omega_a, critical = critical_curves(box, flow["dynamic_pressure_Pa"], m_nk, inertia_ratio_x)
             omega_a = np.asarray(omega_a)
             rates = {name: np.rad2deg(np.asarray(value)) for name, value in critical.items()}

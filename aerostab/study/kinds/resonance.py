@@ -97,13 +97,13 @@ class ResonanceKind(StudyKind):
 def _critical_altitudes(study, altitudes_km, roll_deg_s) -> dict[str, list[float]]:
     """Where ``roll_deg_s`` meets each critical curve (19)–(21) within ``altitudes_km``."""
     from aerostab.study.build import box_parameters, circular_flow
-    from aerostab.study.kinds.critical_rates import _compiled, critical_curves, crossing_altitudes
+    from aerostab.study.kinds.critical_rates import critical_curves, crossing_altitudes, fitted_m_nk
 
     box = box_parameters(study.spacecraft)
     flow = circular_flow(
         study.environment.atmosphere, altitudes_km, study.orbit.mu_m3_s2, study.orbit.earth_radius_km * 1e3
     )
-    m_nk = float(_compiled()[0](box["side_ratio"]))
+    m_nk = fitted_m_nk(box["side_ratio"])
     _, rates = critical_curves(
         box, flow["dynamic_pressure_Pa"], m_nk, box["inertia_x_kg_m2"] / box["transverse_inertia_kg_m2"]
     )
