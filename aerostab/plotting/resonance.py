@@ -46,11 +46,13 @@ def plot_resonance(results_dir, file_name: str = "resonance.png") -> Path:
             left.annotate(
                 f"jump at H = {jump['altitude_km']:.1f} km\n{jump['envelope_before_deg']:.0f}° → "
                 f"{jump['envelope_after_deg']:.0f}°",
-                (jump["t_s"] / 3600.0, 90.0),
-                xytext=(6, 0),
+                (jump["t_s"] / 3600.0, 150.0),
+                xytext=(-8, 0),
                 textcoords="offset points",
+                ha="right",
                 color="C3",
                 fontsize=8,
+                bbox=dict(boxstyle="round", fc="white", ec="C3", alpha=0.9),
             )
         left.set_ylim(0.0, 180.0)
         left.set_xlabel("time t [h]")
@@ -60,7 +62,7 @@ def plot_resonance(results_dir, file_name: str = "resonance.png") -> Path:
         height.plot(t_h, periods["altitude_km"][rows], color="black", lw=1.0, label="altitude H")
         height.set_ylabel("altitude H [km]")
         handles = left.get_legend_handles_labels()[0] + height.get_legend_handles_labels()[0]
-        left.legend(handles=handles, fontsize=8, loc="upper left")
+        left.legend(handles=handles, fontsize=8, loc="lower left")
 
         altitude = periods["altitude_km"][rows]
         for index, (relation, label) in enumerate(_RELATION_LABELS.items()):
