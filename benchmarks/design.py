@@ -78,6 +78,7 @@ import equinox as eqx  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 from jax.sharding import NamedSharding, PartitionSpec  # noqa: E402
+from machine import cpu_name  # noqa: E402  benchmarks/machine.py (a script's folder is on sys.path)
 from scipy.optimize import brentq  # noqa: E402
 
 import aerostab  # noqa: E402
@@ -134,16 +135,6 @@ def build(horizon_s=HORIZON_S):
 
 def rss_gib():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / 2**30
-
-
-def cpu_model():
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -802,7 +793,7 @@ def main():
     report = dict(
         meta=dict(
             date=datetime.now(UTC).strftime("%Y-%m-%d"),
-            cpu=cpu_model(),
+            cpu=cpu_name(),
             cores=os.cpu_count(),
             machine=platform.machine(),
             jax=jax.__version__,

@@ -88,6 +88,7 @@ class OptimisationResult:
         p_target: the probability aimed at (p* plus the safety margin).
         history: the iterations.
         held: keys held by a bound at the end, with ``lower`` or ``upper``.
+        last_evaluation: the evaluation at ``values`` (its Jacobian serves the sensitivities there).
     """
 
     values: np.ndarray
@@ -97,6 +98,7 @@ class OptimisationResult:
     history: list[Iteration]
     held: dict[str, str]
     wall_time_s: float
+    last_evaluation: object = None
 
     @property
     def iterations(self) -> int:
@@ -261,4 +263,5 @@ def optimise(
         history=history,
         held=held,
         wall_time_s=time.perf_counter() - t_start,
+        last_evaluation=result,
     )

@@ -154,10 +154,6 @@ class Evaluation:
     failed: np.ndarray
     wall_time_s: float
 
-    @property
-    def alpha_max_deg(self) -> np.ndarray:
-        return np.rad2deg(np.arccos(np.clip(self.cos_alpha_max, -1.0, 1.0)))
-
 
 @dataclasses.dataclass(eq=False)
 class DesignProblem:

@@ -42,3 +42,15 @@ def test_a_gallery_study_as_written_lists_them_and_an_override_does_not(tmp_path
 def test_a_value_the_summary_lacks_is_null_not_a_crash():
     (entry,) = differences("moment-characteristic", {})
     assert entry["ours"] is None and entry["paper"] == 0.015
+
+
+def test_the_paper_s_0_13_m_per_kg_is_bound_22_with_c0_2():
+    """The reason given for (22)'s 0.114 against the paper's 0.13: with c0 = 2 the bound rounds to 0.13."""
+    from aerostab.analytic.design import required_design_parameter_rayleigh
+    from aerostab.study.build import circular_flow
+
+    q = float(circular_flow("gost4401-81", [380.0])["dynamic_pressure_Pa"][0])
+    args = (math.radians(0.05), 0.95, math.radians(20.0), 0.0)
+    ours = float(required_design_parameter_rayleigh(*args, 2.2, q))
+    assert ours == pytest.approx(0.114, abs=5e-4)
+    assert round(float(required_design_parameter_rayleigh(*args, 2.0, q)), 2) == 0.13

@@ -147,7 +147,8 @@ def run_design_case(case, context) -> dict:
     else:
         design, held = start, {}
     optimiser_orbits = problem.realisation_orbits_simulated
-    evaluation = problem.evaluate(design)
+    # the optimiser's last evaluation is at the design itself: its Jacobian gives the sensitivities
+    evaluation = result.last_evaluation if result is not None else problem.evaluate(design)
     sensitivities = _sensitivities(
         problem,
         evaluation,
@@ -178,12 +179,10 @@ def run_design_case(case, context) -> dict:
     designs = []
     main = "given" if result is None else ("best" if result.status == "infeasible" else "optimum")
     designs.append((main, design, verified(design)))
-    tight = None
     if result is not None and result.status == "converged":
         moved = _tightness_values(keys, design, weights, held, verification.tightness_fraction)
         if moved is not None:
-            tight = verified(moved)
-            designs.append(("tightness", moved, tight))
+            designs.append(("tightness", moved, verified(moved)))
     analytic = analytic_design(study, keys, design)
     if analytic is not None and analytic["inside_box"]:
         analytic_values = np.array([analytic["values"][key] for key in keys])
@@ -201,7 +200,6 @@ def run_design_case(case, context) -> dict:
         held=held,
         design=np.asarray(design, dtype=float),
         designs=designs,
-        tight=tight,
         analytic=analytic,
         sensitivities=sensitivities,
         optimiser_orbits=optimiser_orbits,

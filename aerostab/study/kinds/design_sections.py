@@ -9,6 +9,8 @@ import itertools
 import math
 from typing import Literal
 
+import numpy as np
+
 from aerostab.design.variables import INERTIA_AXES, RATE_LAW_OF_VARIABLE, VARIABLES, variable_issues
 from aerostab.spacecraft_values import SpacecraftError, check_spacecraft_values
 from aerostab.study.errors import format_value
@@ -184,16 +186,13 @@ def _corner_issues(section: DesignSection, sections) -> list[tuple[str, str]]:
         if not missing:
             for corner in itertools.product(*[(section.variables[k].min, section.variables[k].max) for k in keys]):
                 trial = dict(values)
-                inertia = list(trial["inertia_kg_m2"])
-                inertia = [list(row) for row in inertia] if isinstance(inertia[0], list) else inertia
+                inertia = np.asarray(trial["inertia_kg_m2"], dtype=float)
+                inertia = np.diag(inertia) if inertia.shape == (3,) else inertia.copy()
                 for key, value in zip(keys, corner, strict=True):
                     if key == "spacecraft.cp_offset_m":
                         trial["cp_offset_m"] = value
                     for axis in INERTIA_AXES.get(key, ()):
-                        if isinstance(inertia[0], list):
-                            inertia[axis][axis] = value
-                        else:
-                            inertia[axis] = value
+                        inertia[axis, axis] = value
                 trial["inertia_kg_m2"] = inertia
                 try:
                     check_spacecraft_values(**trial)
