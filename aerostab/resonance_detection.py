@@ -15,7 +15,11 @@ Estimators, on samples ``t`` [s], α [rad] and the spin angle φ [rad]
 - **envelope**: α at each maximum (the swing of that period) and at the minima;
 - **detunings** ``m ω − n λ`` of each relation (17) of :data:`aerostab.analytic.resonance.RESONANCE_RELATIONS`;
 - **jumps**: the envelope changes by more than ``threshold_deg`` within ``window_s``; reported with
-  the time, the envelope before and after, and the relation whose detuning changes sign nearest.
+  the time, the envelope before and after, and the relation the motion dwelt at before it: the one
+  whose relative detuning ``|m ω − n λ|/(|m| ω)`` has the smallest median over the periods of the
+  ``window_s`` before the jump, if that median is below ``RELATION_TOLERANCE``. (Not the relation
+  whose detuning changes sign nearest the jump: after the jump α passes close to 0, λ of single
+  periods flips by a turn per period, and every detuning changes sign there.)
 
 φ is undefined where α passes through 0 (the flow along body x), and close to it φ turns fast: a
 step of more than a quarter turn between two samples is not resolved (the unwrapping may have gone
@@ -120,13 +124,24 @@ def detunings(frequencies: MotionFrequencies) -> dict[str, np.ndarray]:
     return {name: m * frequencies.omega_rad_s - n * frequencies.lambda_rad_s for name, m, n in RELATIONS}
 
 
+#: A jump is attributed to a relation (17) only where the motion before it kept the relation's
+#: relative detuning ``|m ω − n λ|/(|m| ω)`` below this (median over the window before the jump).
+RELATION_TOLERANCE = 0.1
+
+
 class Jump(NamedTuple):
-    """An amplitude jump of α: where it happens, the envelope before and after, and the nearest resonance."""
+    """An amplitude jump of α: where it happens, the envelope before and after, and the resonance before it.
+
+    ``relative_detuning`` is the median ``|m ω − n λ|/(|m| ω)`` of ``relation`` over the window
+    before the jump (of the closest relation when none is within :data:`RELATION_TOLERANCE`;
+    NaN when λ is unresolved throughout).
+    """
 
     t_s: float
     envelope_before_deg: float
     envelope_after_deg: float
     relation: str | None
+    relative_detuning: float
 
 
 def amplitude_jumps(frequencies: MotionFrequencies, threshold_deg: float, window_s: float) -> list[Jump]:
@@ -134,12 +149,15 @@ def amplitude_jumps(frequencies: MotionFrequencies, threshold_deg: float, window
 
     For each period end k, the envelope is compared with the one ``window_s`` earlier; a run of
     periods that exceed the threshold is one jump, reported at its first period. ``relation`` is the
-    relation (17) whose detuning changes sign closest in time to the jump within ``window_s``
-    (None when none does).
+    relation (17) the motion dwelt at over the ``window_s`` before the jump (module notes; None when
+    no relative detuning stayed below :data:`RELATION_TOLERANCE`).
     """
     t = frequencies.t_s
     envelope = np.rad2deg(frequencies.alpha_max_rad)
-    tuned = detunings(frequencies)
+    relative = {
+        name: np.abs(m * frequencies.omega_rad_s - n * frequencies.lambda_rad_s) / (abs(m) * frequencies.omega_rad_s)
+        for name, m, n in RELATIONS
+    }
     jumps, k = [], 0
     while k < t.size:
         earlier = np.flatnonzero(t <= t[k] - window_s)
@@ -150,13 +168,9 @@ def amplitude_jumps(frequencies: MotionFrequencies, threshold_deg: float, window
                 end = k
                 while end + 1 < t.size and abs(envelope[end + 1] - envelope[before_index]) > threshold_deg:
                     end += 1
+                relation, detuning = _dwelt_relation(relative, (t >= t[k] - window_s) & (t < t[k]))
                 jumps.append(
-                    Jump(
-                        float(t[k]),
-                        float(envelope[before_index]),
-                        float(envelope[end]),
-                        _nearest_crossing(t, tuned, float(t[k]), window_s),
-                    )
+                    Jump(float(t[k]), float(envelope[before_index]), float(envelope[end]), relation, detuning)
                 )
                 k = end + 1
                 continue
@@ -164,16 +178,14 @@ def amplitude_jumps(frequencies: MotionFrequencies, threshold_deg: float, window
     return jumps
 
 
-def _nearest_crossing(t, tuned, t_jump, window_s):
-    best, best_distance = None, math.inf
-    for name, values in tuned.items():
-        known = np.isfinite(values[1:]) & np.isfinite(values[:-1])
-        crossings = np.flatnonzero(known & (np.sign(values[1:]) != np.sign(values[:-1])))
-        for index in crossings:
-            # linear interpolation of the zero between the two periods
-            a, b = values[index], values[index + 1]
-            t_zero = t[index] + (t[index + 1] - t[index]) * a / (a - b)
-            distance = abs(t_zero - t_jump)
-            if distance <= window_s and distance < best_distance:
-                best, best_distance = name, distance
-    return best
+def _dwelt_relation(relative, before) -> tuple[str | None, float]:
+    """The relation of smallest median relative detuning over the periods ``before`` (mask), and that median."""
+    medians = {}
+    for name, values in relative.items():
+        known = values[before & np.isfinite(values)]
+        medians[name] = float(np.median(known)) if known.size else math.nan
+    finite = {name: value for name, value in medians.items() if math.isfinite(value)}
+    if not finite:
+        return None, math.nan
+    best = min(finite, key=finite.get)
+    return (best if finite[best] < RELATION_TOLERANCE else None), finite[best]

@@ -893,7 +893,7 @@ def magnetic_issues(sections: dict, taken=None) -> list[tuple[str, str]]:
         issues.append(
             (
                 "environment.torques",
-                "'hysteresis_rods' needs a rods section, which only the magnetic kinds (bdot, hysteresis) take",
+                "'hysteresis_rods' needs a rods section, which only the kinds bdot, hysteresis and resonance take",
             )
         )
     dipole = environment.residual_dipole_A_m2

@@ -50,6 +50,19 @@ resonance:
   threshold_deg: 20.0
   window_orbits: 3.0
   altitude_step_km: 0.1
+  segment_s: 43200.0
+rods:
+  loop_model: parallelogram
+  material: hymu80_apparent
+  axes: [y, z]
+  per_axis: 1
+  volume_m3: 9.499999999999999e-08
+  relative_permeability: 1.0
+  saturate: true
+  demagnetising_factor: null
+  coercive_force_A_m: null
+  remanence_T: null
+  saturation_T: null
 cases:
 - label: roll 0.4 °/s
 - label: roll 0.2 °/s

@@ -53,3 +53,27 @@ def test_random_tip_off_is_refused_naming_the_key():
     del study["cases"]
     issues = study_issues(study)
     assert any(issue.startswith("initial.rates.law: the resonance kind follows one motion") for issue in issues)
+
+
+def test_the_jump_is_attributed_to_3omega_4lambda(descent):
+    """The motion dwells at 3ω = 4λ before the jump (the detuning of (19) is near zero there)."""
+    (jump,) = descent.summary["cases"][0]["jumps"]
+    assert jump["relation"] == "3omega=4lambda"
+    assert 0.0 <= jump["relative_detuning"] < 0.05
+
+
+def test_segments_restart_the_integration_without_changing_the_motion():
+    """Three segments against one: the same α(t) to the integrator's truncation error (before any jump)."""
+    from aerostab.study.kinds.trajectory import run_trajectory_case, segmented_motion
+    from aerostab.study.loader import load_study
+
+    study = copy.deepcopy(STUDY)
+    del study["cases"]
+    study["simulation"].update(horizon_s=3000.0, output_step_s=5.0)
+    resolved = load_study(study).cases[0].study
+    whole = run_trajectory_case(resolved)["columns"]
+    pieces = segmented_motion(resolved, max_segment_s=1000.0)
+    assert pieces["segments"] == 3
+    np.testing.assert_array_equal(pieces["columns"]["t_s"], whole["t_s"])
+    np.testing.assert_allclose(pieces["columns"]["alpha_deg"], whole["alpha_deg"], atol=1e-6)
+    np.testing.assert_allclose(pieces["columns"]["altitude_km"], whole["altitude_km"], atol=1e-9)

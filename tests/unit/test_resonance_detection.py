@@ -113,15 +113,43 @@ def _frequencies(t, envelope_deg, omega, lam):
     )
 
 
-def test_a_jump_is_found_with_the_relation_whose_detuning_crosses_zero_there():
+def test_a_jump_is_attributed_to_the_relation_the_motion_dwelt_at_before_it():
     t = np.arange(0.0, 20000.0, 500.0)
     envelope = np.where(t < 10000.0, 30.0, 170.0)  # the swing grows from 30° to 170° at t = 10000 s
     lam = np.full(t.shape, 0.01)
-    omega = 0.02 + 1e-6 * (t - 9800.0)  # ω = 2λ at t = 9800 s
+    omega = 0.02 + 1e-7 * (t - 9800.0)  # ω ≈ 2λ (1 % detuned at most) through the window before the jump
     (jump,) = amplitude_jumps(_frequencies(t, envelope, omega, lam), threshold_deg=20.0, window_s=2000.0)
     assert jump.t_s == 10000.0
     assert (jump.envelope_before_deg, jump.envelope_after_deg) == pytest.approx((30.0, 170.0))
     assert jump.relation == "omega=2lambda"
+    # the median of |ω − 2λ|/ω over the four periods before t = 10000 s, computed by hand
+    before = (t >= 8000.0) & (t < 10000.0)
+    assert jump.relative_detuning == pytest.approx(np.median(np.abs(omega[before] - 0.02) / omega[before]))
+
+
+def test_lambda_flips_after_the_jump_do_not_change_the_relation():
+    """After a jump α passes close to 0 and λ of single periods is off by a turn per period, so every
+    detuning changes sign there; the relation is the one held before the jump (3ω = 4λ here)."""
+    t = np.arange(0.0, 40000.0, 250.0)
+    envelope = np.where(t < 20000.0, 30.0, 120.0)
+    omega = np.full(t.shape, 0.024)
+    lam = np.full(t.shape, 0.018)  # 3ω = 4λ exactly
+    flipped = (t >= 20000.0) & (np.arange(t.size) % 2 == 0)
+    lam = np.where(flipped, lam - 2.0 * np.pi / 250.0, lam)
+    (jump,) = amplitude_jumps(_frequencies(t, envelope, omega, lam), threshold_deg=20.0, window_s=5000.0)
+    assert jump.relation == "3omega=4lambda"
+    assert jump.relative_detuning == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_jump_far_from_every_relation_has_none():
+    t = np.arange(0.0, 20000.0, 500.0)
+    envelope = np.where(t < 10000.0, 30.0, 170.0)
+    # ω/λ = 3: relative detunings |1 ± 4/3|, |1 − 2/3|, |1 − 4·(1/3)/... all ≥ 1/3
+    (jump,) = amplitude_jumps(
+        _frequencies(t, envelope, np.full(t.shape, 0.03), np.full(t.shape, 0.01)), threshold_deg=20.0, window_s=2000.0
+    )
+    assert jump.relation is None
+    assert jump.relative_detuning == pytest.approx(1.0 / 3.0)
 
 
 def test_no_jump_in_a_steady_or_slowly_drifting_envelope():

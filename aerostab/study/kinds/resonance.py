@@ -2,17 +2,21 @@
 
 Per case (one trajectory with fixed initial rates, usually on a decaying orbit):
 
-1. the trajectory (:func:`aerostab.study.kinds.trajectory.run_trajectory_case`), dense output every
-   ``simulation.output_step_s``;
+1. the trajectory in segments of at most ``resonance.segment_s``
+   (:func:`aerostab.study.kinds.trajectory.segmented_motion`: memory bounded for multi-day runs),
+   α, φ and the altitude every ``simulation.output_step_s``;
 2. per α period, measured in the motion (:mod:`aerostab.resonance_detection`): the oscillation
    frequency ω, the mean spin rate λ, the envelope of α and the detunings ``m ω − n λ`` of (17);
 3. the jumps of the envelope by more than ``resonance.threshold_deg`` within
-   ``resonance.window_orbits`` orbits, each with its altitude and the relation whose detuning
-   crosses zero nearest in time (see the module's caveat on λ where α passes close to 0);
+   ``resonance.window_orbits`` orbits, each with its altitude and the relation (17) the motion
+   dwelt at before it (the smallest median relative detuning over the window before the jump,
+   :func:`aerostab.resonance_detection.amplitude_jumps`);
 4. the altitudes where the case's initial roll rate ``initial.rates.deg_s.x`` meets each critical
    curve (19)–(21) over the altitudes the run descends through (closed form, circular flow).
 
 Only the per-period table is written (a few hundred rows per day), never the dense history.
+Hysteresis rods act when ``environment.torques`` lists ``hysteresis_rods`` (the ``rods`` section, a
+geomagnetic field and an epoch): the avoidance case of the paper's recommendation.
 """
 
 import math
@@ -23,7 +27,9 @@ from tqdm import tqdm
 
 from aerostab.study.errors import format_value
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
-from aerostab.study.kinds.trajectory import KEPT_STEP_BYTES
+from aerostab.study.kinds.magnetic_sections import RodsSection
+from aerostab.study.kinds.trajectory import KEPT_STEP_BYTES, MOTION_SAMPLE_BYTES, segment_length_s
+from aerostab.study.kinds.values import finite_or_none, nan_if_none
 from aerostab.study.limits import SizeEstimate
 from aerostab.study.schema import Section, option
 
@@ -34,14 +40,20 @@ OUTPUTS_DOC = """\
 - `resonance_periods.csv`: one row per α period (between successive maxima) and case: `label, t_s,
   altitude_km, omega_deg_s, lambda_deg_s, alpha_max_deg, alpha_min_deg` and one column
   `detuning_<relation>_deg_s` per relation (17) (NaN where λ is unresolved).
-- `resonance_jumps.csv`: one row per jump: `label, t_s, altitude_km, relation, envelope_before_deg,
-  envelope_after_deg`.
+- `resonance_jumps.csv`: one row per jump: `label, t_s, altitude_km, relation, relative_detuning,
+  envelope_before_deg, envelope_after_deg` (`relation`: the relation (17) whose relative detuning
+  |m ω − n λ|/(|m| ω) had the smallest median over the window before the jump, if below 0.1, else
+  empty; `relative_detuning`: that median).
 - `resonance.png`: the envelope of α against time with the altitude (paper Fig. 4), the jumps
   marked; the detunings against altitude with the altitudes where the roll rate meets (19)–(21).
 - `summary.json`: `cases`: per case `{label, roll_rate_deg_s, jumps: [{t_s, altitude_km, relation,
-  envelope_before_deg, envelope_after_deg}], critical_altitudes_km: {relation: [km, ...]},
-  periods, final_altitude_km, alpha_max_deg}`.
+  relative_detuning, envelope_before_deg, envelope_after_deg}], critical_altitudes_km: {relation:
+  [km, ...]}, periods, final_altitude_km, alpha_max_deg, failed}`.
 """
+
+
+#: The keys of a jump, in the order of resonance_jumps.csv (after the label).
+JUMP_KEYS = ("t_s", "altitude_km", "relation", "relative_detuning", "envelope_before_deg", "envelope_after_deg")
 
 
 class ResonanceSection(Section):
@@ -52,12 +64,19 @@ class ResonanceSection(Section):
     altitude_step_km: float = option(
         0.1, gt=0, le=10, description="Step of the altitude grid on which the critical curves (19)–(21) are met."
     )
+    segment_s: float = option(
+        43200.0,
+        gt=0,
+        le=1e6,
+        description="Longest stretch integrated at once: the memory of the kept steps is bounded by it, whatever "
+        "the horizon.",
+    )
 
 
 class ResonanceKind(StudyKind):
     name = "resonance"
     description = "resonances in a simulated descent: ω, λ and the detunings of (17) measured, jumps of α (Figs. 4, 5)"
-    sections = {"resonance": ResonanceSection}
+    sections = {"resonance": ResonanceSection, "rods": RodsSection}
     common_sections = ("spacecraft", "orbit", "environment", "initial", "simulation")
     outputs_doc = OUTPUTS_DOC
 
@@ -73,12 +92,16 @@ class ResonanceKind(StudyKind):
         return []
 
     def size_estimate(self, cases) -> SizeEstimate:
-        """Steps of each trajectory and its kept history (as the trajectory kind)."""
+        """Steps of each trajectory; memory: one segment's kept steps and the α, φ, altitude samples."""
         total = SizeEstimate(drivers={"work": "simulation.horizon_s", "memory": "simulation.horizon_s"})
         for case in cases:
             simulation = case.study.simulation
             steps = math.ceil(simulation.horizon_s / simulation.step_s)
-            total += SizeEstimate(lane_steps=float(steps), memory_bytes=float(steps) * KEPT_STEP_BYTES)
+            _, length = segment_length_s(simulation.horizon_s, case.study.resonance.segment_s)
+            kept = math.ceil(1.1 * length / simulation.step_s) + 64
+            samples = simulation.horizon_s / simulation.output_step_s + 1
+            memory = kept * KEPT_STEP_BYTES + samples * MOTION_SAMPLE_BYTES
+            total += SizeEstimate(lane_steps=float(steps), memory_bytes=float(memory))
         return total
 
     def run(self, cases, context: RunContext) -> KindOutputs:
@@ -115,10 +138,10 @@ def _critical_altitudes(study, altitudes_km, roll_deg_s) -> dict[str, list[float
 
 def _run_case(case) -> dict:
     from aerostab.resonance_detection import amplitude_jumps, detunings, motion_frequencies
-    from aerostab.study.kinds.trajectory import run_trajectory_case
+    from aerostab.study.kinds.trajectory import segmented_motion
 
     study = case.study
-    trajectory = run_trajectory_case(study)
+    trajectory = segmented_motion(study, study.resonance.segment_s)
     columns = trajectory["columns"]
     t, altitude = columns["t_s"], columns["altitude_km"]
     finite = np.isfinite(columns["alpha_deg"])
@@ -151,6 +174,7 @@ def _run_case(case) -> dict:
                 t_s=jump.t_s,
                 altitude_km=float(np.interp(jump.t_s, t, altitude)),
                 relation=jump.relation,
+                relative_detuning=finite_or_none(jump.relative_detuning),
                 envelope_before_deg=jump.envelope_before_deg,
                 envelope_after_deg=jump.envelope_after_deg,
             )
@@ -159,6 +183,7 @@ def _run_case(case) -> dict:
         critical_altitudes_km=_critical_altitudes(study, grid, roll),
         final_altitude_km=trajectory["final_altitude_km"],
         alpha_max_deg=trajectory["alpha_max_deg"],
+        failed=trajectory["failed"],
     )
 
 
@@ -170,8 +195,11 @@ def _outputs(runs) -> KindOutputs:
     jumps_table = dict(
         label=np.array([label for label, _ in jump_rows], dtype=object),
         **{
-            key: np.array([jump[key] for _, jump in jump_rows], dtype=object if key == "relation" else float)
-            for key in ("t_s", "altitude_km", "relation", "envelope_before_deg", "envelope_after_deg")
+            key: np.array(
+                [jump[key] if key == "relation" else nan_if_none(jump[key]) for _, jump in jump_rows],
+                dtype=object if key == "relation" else float,
+            )
+            for key in JUMP_KEYS
         },
     )
     cases = [
@@ -183,6 +211,7 @@ def _outputs(runs) -> KindOutputs:
             periods=int(len(r["periods"]["t_s"])),
             final_altitude_km=r["final_altitude_km"],
             alpha_max_deg=r["alpha_max_deg"],
+            failed=r["failed"],
         )
         for r in runs
     ]

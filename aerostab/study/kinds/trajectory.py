@@ -148,19 +148,25 @@ class TrajectoryKind(StudyKind):
         return [plot_trajectory(results_dir)]
 
 
+def _case_start(study):
+    """``(model, y0, integrator)`` of one case with fixed initial rates."""
+    from aerostab.study.build import build_integrator, build_model, initial_state_vector
+
+    model = build_model(study)
+    rates = study.initial.rates.deg_s
+    y0 = initial_state_vector(model, study.initial, [rates.x, rates.y, rates.z])
+    return model, y0, build_integrator(study.simulation)
+
+
 def run_trajectory_case(study) -> dict:
     """One case's trajectory (fixed initial rates): the dense output columns and its reductions."""
     import jax
 
     from aerostab.simulate import interpolate_history
-    from aerostab.study.build import build_integrator, build_model, initial_state_vector
 
     simulate, alpha_and_spin = _compiled()
-    model = build_model(study)
-    rates = study.initial.rates.deg_s
-    y0 = initial_state_vector(model, study.initial, [rates.x, rates.y, rates.z])
+    model, y0, integrator = _case_start(study)
     simulation = study.simulation
-    integrator = build_integrator(simulation)
     result = simulate(model, y0, float(simulation.horizon_s), integrator, keep_history=True)
     result = jax.device_get(result)
     t_s = output_grid(float(simulation.horizon_s), float(simulation.output_step_s))
@@ -190,6 +196,74 @@ def run_trajectory_case(study) -> dict:
         failed_time_s=failed_time_s,
         final_rates_deg_s=dict(zip("xyz", (finite_or_none(v) for v in final_rates), strict=True)),
         final_altitude_km=finite_or_none(result.final_state[7] / 1e3),
+    )
+
+
+#: Bytes kept per output sample by :func:`segmented_motion` (t, α, φ, altitude as float64).
+MOTION_SAMPLE_BYTES = 32
+
+
+def segment_length_s(horizon_s: float, max_segment_s: float) -> tuple[int, float]:
+    """``(count, length)`` of equal segments of at most ``max_segment_s`` that cover the horizon."""
+    count = max(1, math.ceil(horizon_s / max_segment_s - 1e-9))
+    return count, horizon_s / count
+
+
+def segmented_motion(study, max_segment_s: float) -> dict:
+    """One case's α, φ and altitude on the output grid, integrated in segments of at most ``max_segment_s``.
+
+    Memory stays bounded for multi-day runs: only one segment's steps are kept at a time (about
+    :data:`KEPT_STEP_BYTES` each), and of the motion only ``t, α, φ, altitude`` per output sample
+    (:data:`MOTION_SAMPLE_BYTES`). The segments have one length, so ``simulate`` compiles once; each
+    starts from the last state of the one before (a restart of the step sequence at the boundary,
+    which changes the motion by the integrator's truncation error only). ``alpha_max_deg`` is the
+    largest of the segments' maxima over the motion itself. A segment whose state turns non-finite
+    ends the run: ``failed`` with the columns cut there.
+    """
+    import jax
+    import jax.numpy as jnp
+
+    from aerostab.simulate import interpolate_history
+
+    simulate, alpha_and_spin = _compiled()
+    model, y, integrator = _case_start(study)
+    simulation = study.simulation
+    horizon = float(simulation.horizon_s)
+    count, length = segment_length_s(horizon, max_segment_s)
+    grid = output_grid(horizon, float(simulation.output_step_s))
+    rows = int(np.max(np.bincount(np.minimum((grid / length).astype(int), count - 1))))
+    parts = {name: [] for name in ("t_s", "alpha_deg", "phi_deg", "altitude_km")}
+    alpha_max, alpha_max_time, failed = -np.inf, None, False
+    for index in range(count):
+        t0 = index * length
+        result = jax.device_get(simulate(model, y, length, integrator, keep_history=True, t0_s=jnp.asarray(t0)))
+        last = index == count - 1
+        t_out = grid[(grid >= t0) & ((grid < t0 + length) | last)]
+        if bool(result.failed):
+            failed = True
+            finite = np.all(np.isfinite(np.asarray(result.history_state)), axis=1)
+            t_out = t_out[t_out < np.asarray(result.history_t_s)[np.argmin(finite)]]
+        if t_out.size:
+            dense = interpolate_history(result.history_t_s, result.history_state, result.history_rate, t_out)
+            padded = np.concatenate([dense, np.repeat(dense[-1:], rows - len(dense), axis=0)])  # one compiled shape
+            alpha_rad, phi_rad = (np.asarray(v)[: len(dense)] for v in jax.device_get(alpha_and_spin(model, padded)))
+            for name, values in zip(
+                parts, (t_out, np.rad2deg(alpha_rad), np.rad2deg(phi_rad), dense[:, 7] / 1e3), strict=True
+            ):
+                parts[name].append(values)
+        if failed:
+            break
+        if float(result.alpha_max_rad) > alpha_max:
+            alpha_max, alpha_max_time = float(result.alpha_max_rad), float(result.alpha_max_time_s)
+        y = result.final_state
+    columns = {name: np.concatenate(values) if values else np.empty(0) for name, values in parts.items()}
+    return dict(
+        columns=columns,
+        alpha_max_deg=None if failed else finite_or_none(np.rad2deg(alpha_max)),
+        alpha_max_time_s=None if failed else alpha_max_time,
+        failed=failed,
+        final_altitude_km=finite_or_none(columns["altitude_km"][-1]) if columns["altitude_km"].size else None,
+        segments=count,
     )
 
 
