@@ -31,6 +31,7 @@ from aerostab.environment.orbit import Environment, sample_environment_component
 from aerostab.rotations import quaternion_from_dcm, safe_arccos
 from aerostab.spacecraft import Spacecraft
 from aerostab.torques.aerodynamic import AerodynamicTorque, projected_area_m2
+from aerostab.torques.averaged import AveragedAerodynamicTorque
 from aerostab.torques.base import AbstractTorque, total_torque_components
 from aerostab.torques.magnetic import AbstractMagneticTorque
 
@@ -69,8 +70,13 @@ class AttitudeModel(eqx.Module):
 
     @property
     def has_face_kinks(self) -> bool:
-        """True when the RHS contains ``|ê_i|`` (aerodynamic torque or attitude-dependent decay)."""
-        return self.environment.orbit.decay or any(isinstance(t, AerodynamicTorque) for t in self.torques)
+        """True when the RHS contains ``|ê_i|`` (aerodynamic torque or attitude-dependent decay).
+
+        The averaged torque (2) has only ``|ê_x|`` (its kink at α = 90°, the x-face's crossing);
+        landing on the y- and z-crossings too costs a few short steps and no accuracy.
+        """
+        kinked = (AerodynamicTorque, AveragedAerodynamicTorque)
+        return self.environment.orbit.decay or any(isinstance(t, kinked) for t in self.torques)
 
 
 def _environment_altitude_m(model: AttitudeModel, altitude_m):

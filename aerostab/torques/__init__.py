@@ -25,6 +25,7 @@ __getattr__, __dir__, __all__ = lazy_exports(
             "AerodynamicTorque",
             "projected_area_m2",
         ),
+        "aerostab.torques.averaged": ("AveragedAerodynamicTorque",),
         "aerostab.torques.base": (
             "AbstractTorque",
             "total_torque",

@@ -10,6 +10,7 @@ The schema and ``aerostab list`` need only the names and a line on each; the cla
 TORQUE_NAMES = {
     "aerodynamic": "Torque of the free-molecular drag about the CM [N·m], body axes (paper eqs. (1)-(7)).",
     "gravity_gradient": "Gravity-gradient torque [N·m], body axes.",
+    "aerodynamic_averaged": "Moment (1) averaged over the spin angle φ, as a torque [N·m], body axes (paper eq. (2)).",
 }
 
 #: Torques that the study layer builds from their sections (they need parameters): the hysteresis
