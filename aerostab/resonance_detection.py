@@ -134,7 +134,8 @@ class Jump(NamedTuple):
 
     ``relative_detuning`` is the median ``|m ω − n λ|/(|m| ω)`` of ``relation`` over the window
     before the jump (of the closest relation when none is within :data:`RELATION_TOLERANCE`;
-    NaN when λ is unresolved throughout).
+    NaN when λ is unresolved throughout), ``omega_over_lambda`` the median ω/λ there: it names a
+    combination outside (17) when ``relation`` is None.
     """
 
     t_s: float
@@ -142,6 +143,7 @@ class Jump(NamedTuple):
     envelope_after_deg: float
     relation: str | None
     relative_detuning: float
+    omega_over_lambda: float
 
 
 def amplitude_jumps(frequencies: MotionFrequencies, threshold_deg: float, window_s: float) -> list[Jump]:
@@ -158,6 +160,8 @@ def amplitude_jumps(frequencies: MotionFrequencies, threshold_deg: float, window
         name: np.abs(m * frequencies.omega_rad_s - n * frequencies.lambda_rad_s) / (abs(m) * frequencies.omega_rad_s)
         for name, m, n in RELATIONS
     }
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratios = frequencies.omega_rad_s / frequencies.lambda_rad_s
     jumps, k = [], 0
     while k < t.size:
         earlier = np.flatnonzero(t <= t[k] - window_s)
@@ -168,9 +172,18 @@ def amplitude_jumps(frequencies: MotionFrequencies, threshold_deg: float, window
                 end = k
                 while end + 1 < t.size and abs(envelope[end + 1] - envelope[before_index]) > threshold_deg:
                     end += 1
-                relation, detuning = _dwelt_relation(relative, (t >= t[k] - window_s) & (t < t[k]))
+                before = (t >= t[k] - window_s) & (t < t[k])
+                relation, detuning = _dwelt_relation(relative, before)
+                ratio = ratios[before & np.isfinite(ratios)]
                 jumps.append(
-                    Jump(float(t[k]), float(envelope[before_index]), float(envelope[end]), relation, detuning)
+                    Jump(
+                        float(t[k]),
+                        float(envelope[before_index]),
+                        float(envelope[end]),
+                        relation,
+                        detuning,
+                        float(np.median(ratio)) if ratio.size else math.nan,
+                    )
                 )
                 k = end + 1
                 continue
@@ -189,3 +202,22 @@ def _dwelt_relation(relative, before) -> tuple[str | None, float]:
         return None, math.nan
     best = min(finite, key=finite.get)
     return (best if finite[best] < RELATION_TOLERANCE else None), finite[best]
+
+
+def first_envelope_jump(envelope_deg, lag: int, threshold_deg: float) -> np.ndarray:
+    """Per row of windowed envelopes ``envelope_deg (n, W)``: the first window ``k`` whose envelope exceeds
+    the one ``lag`` windows earlier (the first window, for ``k < lag``) by more than ``threshold_deg``;
+    −1 where none does. NaN windows (a failed realisation) never jump."""
+    envelope = np.asarray(envelope_deg, dtype=float)
+    windows = envelope.shape[1]
+    earlier = envelope[:, np.maximum(np.arange(windows) - int(lag), 0)]
+    return _first_true(envelope - earlier > threshold_deg)
+
+
+def first_exceedance(envelope_deg, alpha_star_deg: float) -> np.ndarray:
+    """Per row of ``envelope_deg (n, W)``: the first window whose envelope exceeds α*; −1 where none does."""
+    return _first_true(np.asarray(envelope_deg, dtype=float) > alpha_star_deg)
+
+
+def _first_true(mask: np.ndarray) -> np.ndarray:
+    return np.where(mask.any(axis=1), np.argmax(mask, axis=1), -1)

@@ -205,18 +205,24 @@ def _integrate(model, y0, horizon_s, integrator):
     return jax.vmap(one)(y0)
 
 
-def _integrate_sharded(mesh, model, y0, horizon_s, integrator):
-    """:func:`_integrate` with the lanes sharded over ``mesh`` (``shard_map``: each device integrates
-    its own lanes in its own loop, no communication; the model is replicated)."""
+def shard_lanes(mesh, model, y0, lane_function):
+    """``lane_function(model, y0)`` with the lanes of ``y0`` sharded over ``mesh`` (``shard_map``: each
+    device integrates its own lanes in its own loop, no communication; the model is replicated).
+    Call it inside a compiled function; ``lane_function`` returns a pytree of per-lane arrays."""
     dynamic, static = eqx.partition(model, eqx.is_array)
 
     def local(dynamic, y0):
-        return _integrate(eqx.combine(dynamic, static), y0, horizon_s, integrator)
+        return lane_function(eqx.combine(dynamic, static), y0)
 
     lanes = PartitionSpec(REALISATION_AXIS)
     return jax.shard_map(local, mesh=mesh, in_specs=(PartitionSpec(), lanes), out_specs=lanes, check_vma=False)(
         dynamic, y0
     )
+
+
+def _integrate_sharded(mesh, model, y0, horizon_s, integrator):
+    """:func:`_integrate` with the lanes sharded over ``mesh`` (:func:`shard_lanes`)."""
+    return shard_lanes(mesh, model, y0, lambda model, y0: _integrate(model, y0, horizon_s, integrator))
 
 
 #: The two compiled programs of a chunk: values (model parameters, seed, indices, states) are
@@ -272,7 +278,7 @@ def whole_vector_lanes(lanes: int) -> int:
     return -(-int(lanes) // LANE_MULTIPLE) * LANE_MULTIPLE
 
 
-def _lanes(chunk_size: int, n_devices: int) -> int:
+def lanes_per_chunk(chunk_size: int, n_devices: int) -> int:
     """Lanes of the compiled batch: :func:`whole_vector_lanes` of each device's share of the chunk."""
     return whole_vector_lanes(-(-chunk_size // n_devices)) * n_devices
 
@@ -286,7 +292,8 @@ class _Placed(NamedTuple):
     mesh: Mesh
 
 
-def _place(model, tip_off, seed, mesh: Mesh) -> _Placed:
+def place(model, tip_off, seed, mesh: Mesh) -> _Placed:
+    """The inputs of a run placed once on ``mesh`` (:class:`_Placed`)."""
     first = mesh.devices.flat[0]
     draw_inputs = (model, tip_off, np.asarray(seed, dtype=np.int64))
     dynamic, static = eqx.partition(draw_inputs, eqx.is_array)
@@ -299,15 +306,22 @@ def _place(model, tip_off, seed, mesh: Mesh) -> _Placed:
     )
 
 
-def _run_lanes(placed: _Placed, indices: np.ndarray, lanes: int, horizon_s, integrator):
-    """One chunk: ``indices`` padded to ``lanes``, drawn on one device, integrated sharded (the module
-    notes); numpy results, padding dropped."""
-    count = len(indices)
-    padded = np.concatenate([indices, np.full(lanes - count, indices[-1], dtype=indices.dtype)])
+def initial_lanes(placed: _Placed, indices: np.ndarray, lanes: int):
+    """``(y0, rates, α0, plane angle)`` of realisations ``indices`` padded to ``lanes`` (the last one
+    repeated), drawn on the mesh's first device; ``y0`` sharded over the mesh's lanes."""
+    padded = np.concatenate([indices, np.full(lanes - len(indices), indices[-1], dtype=indices.dtype)])
     model, tip_off, seed = placed.draw
     first = placed.mesh.devices.flat[0]
     y0, rates, alpha0, plane_angle = _draw_initial_states_jit(model, tip_off, seed, jax.device_put(padded, first))
     y0 = jax.device_put(y0, NamedSharding(placed.mesh, PartitionSpec(REALISATION_AXIS)))
+    return y0, rates, alpha0, plane_angle
+
+
+def _run_lanes(placed: _Placed, indices: np.ndarray, lanes: int, horizon_s, integrator):
+    """One chunk: ``indices`` padded to ``lanes``, drawn on one device, integrated sharded (the module
+    notes); numpy results, padding dropped."""
+    count = len(indices)
+    y0, rates, alpha0, plane_angle = initial_lanes(placed, indices, lanes)
     outputs = _integrate_sharded_jit(placed.mesh, placed.model, y0, float(horizon_s), integrator)
     outputs = dict(outputs, initial_rates_rad_s=rates, alpha0_rad=alpha0, plane_angle_rad=plane_angle)
     return {name: np.asarray(outputs[name])[:count].astype(dtype) for name, (_, dtype) in FIELDS.items()}
@@ -354,8 +368,8 @@ def run_realisations(
     mesh = realisation_mesh(devices)
     n_devices = mesh.devices.size
     chunk = choose_chunk_size(max(len(indices), 2 * n_devices), n_devices) if chunk_size is None else int(chunk_size)
-    lanes = _lanes(chunk, n_devices)
-    placed = _place(model, tip_off, seed, mesh)
+    lanes = lanes_per_chunk(chunk, n_devices)
+    placed = place(model, tip_off, seed, mesh)
     out = _allocate(len(indices))
     for start in range(0, len(indices), chunk):
         part = _run_lanes(placed, indices[start : start + chunk], lanes, horizon_s, integrator)
@@ -504,8 +518,8 @@ def run_ensemble(
         manifest = _manifest(model, tip_off, seed, n, chunk, horizon_s, integrator, fingerprint)
         chunk = int(prepare_checkpoints(directory, manifest, resume, chosen)["chunk_size"])
 
-    lanes = _lanes(chunk, n_devices)
-    placed = _place(model, tip_off, seed, mesh)
+    lanes = lanes_per_chunk(chunk, n_devices)
+    placed = place(model, tip_off, seed, mesh)
     out = _allocate(n)
     computed, loaded = [], []
     order = schedule(tip_off, seed, n, chunk)

@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 from aerostab.results import read_table
 
 #: Relation → label with the paper's equation of its critical rate.
-_RELATION_LABELS = {
+RELATION_LABELS = {
     "omega=-4lambda": "ω = −4λ (19)",
     "3omega=4lambda": "3ω = 4λ (19)",
     "omega=2lambda": "ω = 2λ (20)",
@@ -45,7 +45,8 @@ def plot_resonance(results_dir, file_name: str = "resonance.png") -> Path:
             left.axvline(jump["t_s"] / 3600.0, color="C3", ls="--", lw=1.2)
             left.annotate(
                 f"jump at H = {jump['altitude_km']:.1f} km\n{jump['envelope_before_deg']:.0f}° → "
-                f"{jump['envelope_after_deg']:.0f}°",
+                f"{jump['envelope_after_deg']:.0f}°, "
+                + (RELATION_LABELS[jump["relation"]] if jump.get("relation") else "no relation (17) within 10 %"),
                 (jump["t_s"] / 3600.0, 150.0),
                 xytext=(-8, 0),
                 textcoords="offset points",
@@ -57,7 +58,8 @@ def plot_resonance(results_dir, file_name: str = "resonance.png") -> Path:
         left.set_ylim(0.0, 180.0)
         left.set_xlabel("time t [h]")
         left.set_ylabel("angle of attack α [deg]")
-        left.set_title(f"Descent with initial roll rate {case['roll_rate_deg_s']:g} °/s (cf. paper Fig. 4)")
+        roll = "" if "°/s" in case["label"] else f", initial roll rate {case['roll_rate_deg_s']:g} °/s"
+        left.set_title(f"{case['label']}{roll} (cf. paper Fig. 4)", fontsize=10)
         height = left.twinx()
         height.plot(t_h, periods["altitude_km"][rows], color="black", lw=1.0, label="altitude H")
         height.set_ylabel("altitude H [km]")
@@ -65,7 +67,7 @@ def plot_resonance(results_dir, file_name: str = "resonance.png") -> Path:
         left.legend(handles=handles, fontsize=8, loc="lower left")
 
         altitude = periods["altitude_km"][rows]
-        for index, (relation, label) in enumerate(_RELATION_LABELS.items()):
+        for index, (relation, label) in enumerate(RELATION_LABELS.items()):
             right.plot(
                 altitude,
                 periods[f"detuning_{relation}_deg_s"][rows],

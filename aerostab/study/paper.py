@@ -76,6 +76,34 @@ DIFFERENCES: dict[str, list[Difference]] = {
             "it deploys its stabiliser); it states no Δx for this number.",
         ),
     ],
+    "fig4-resonance": [
+        Difference(
+            "altitude of the amplitude jump of SamSat-218D at ω_x = 0.4 °/s from 270 km [km]",
+            "at the critical altitude of (19): 266.9 km (Fig. 5)",
+            lambda s: _case(s, "roll 0.4 °/s")["jumps"][0]["altitude_km"],
+            "The closed form (19) uses the sinusoidal fit (7) of the moment and the small-amplitude "
+            "frequencies (15), (16). Measured in the motion, the detuning 3ω − 4λ (median per 0.5 km) crosses "
+            "zero at about 265.7 km, 1.2 km below 266.9 km; the jump follows 0.8 km (about 2.5 orbits) later, "
+            "attributed to 3ω = 4λ (relative detuning 0.009 before it). The step does not move it (5e-8 km "
+            "from h = 2 s to 0.5 s, fig4_resonance_controls).",
+        ),
+    ],
+    "resonance-map": [
+        Difference(
+            "roll rates at which tip-offs jump in two days of descent from 270 km [°/s: fraction]",
+            "near the curves (19)–(21) (Fig. 5): 0.39–0.44 °/s for (19), 1.17–1.33 for (21), 1.58–1.79 for (20)",
+            lambda s: {
+                f"{e['roll_rate_deg_s']:g}": round(e["jump_fraction"], 3)
+                for e in s["cases"][0]["roll_rates"]
+                if e["jump_fraction"]
+            },
+            "The (19) band is met, and widened down to 0.36 °/s: the transverse tip-off moves λ off ω_x. At "
+            "the (20) and (21) crossings no realisation jumps in two days: unexplained (the paper's (18) "
+            "selects those relations for direct precession, G > R, only; which precession holds there is not "
+            "checked). At 0.2 °/s 6 % jump, far from every curve: in the realisations followed, ω/λ ≈ 1.67 "
+            "before the jump, i.e. 3ω = 5λ, a relation of (17) that (18) does not select.",
+        ),
+    ],
     "fig6-7-design-nomograms": [
         Difference(
             "d of bound (22) at 380 km, σ = 0.05 °/s, α* = 20°, p* = 0.95 [m/kg]",

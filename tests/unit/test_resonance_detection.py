@@ -33,6 +33,8 @@ from aerostab.resonance_detection import (
     amplitude_jumps,
     detunings,
     extrema,
+    first_envelope_jump,
+    first_exceedance,
     motion_frequencies,
 )
 
@@ -150,6 +152,7 @@ def test_a_jump_far_from_every_relation_has_none():
     )
     assert jump.relation is None
     assert jump.relative_detuning == pytest.approx(1.0 / 3.0)
+    assert jump.omega_over_lambda == pytest.approx(3.0)  # the measured ratio names what (17) does not
 
 
 def test_no_jump_in_a_steady_or_slowly_drifting_envelope():
@@ -170,3 +173,17 @@ def test_a_spin_angle_step_that_sampling_cannot_resolve_gives_no_lambda():
     assert np.all(np.isnan(measured.lambda_rad_s[blind])) and blind.sum() == 1
     assert measured.lambda_rad_s[~blind] == pytest.approx(0.001)
     assert np.all(np.isnan(detunings(measured)["omega=2lambda"][blind]))
+
+
+def test_windowed_envelope_jumps_and_exceedances():
+    envelope = np.array(
+        [
+            [30.0, 31.0, 32.0, 60.0, 170.0, 175.0],  # +28° over the two windows before window 3
+            [30.0, 35.0, 40.0, 45.0, 50.0, 55.0],  # +10° per two windows: a drift, no jump
+            [30.0, np.nan, np.nan, np.nan, np.nan, np.nan],  # failed after one window
+            [95.0, 95.0, 95.0, 95.0, 95.0, 95.0],  # above α* from the start, never jumps
+        ]
+    )
+    np.testing.assert_array_equal(first_envelope_jump(envelope, lag=2, threshold_deg=20.0), [3, -1, -1, -1])
+    np.testing.assert_array_equal(first_envelope_jump(envelope, lag=1, threshold_deg=20.0), [3, -1, -1, -1])
+    np.testing.assert_array_equal(first_exceedance(envelope, alpha_star_deg=90.0), [4, -1, -1, 0])

@@ -14,6 +14,7 @@ from aerostab.study.kinds.hysteresis import HysteresisKind
 from aerostab.study.kinds.moment_characteristic import MomentCharacteristicKind
 from aerostab.study.kinds.orbit_decay import OrbitDecayKind
 from aerostab.study.kinds.resonance import ResonanceKind
+from aerostab.study.kinds.resonance_map import ResonanceMapKind
 from aerostab.study.kinds.torque_ratio import TorqueRatioKind
 from aerostab.study.kinds.trajectory import TrajectoryKind
 
@@ -37,6 +38,7 @@ register_kind(DesignBoundKind())
 register_kind(DesignOptimisationKind())
 register_kind(CriticalRatesKind())
 register_kind(ResonanceKind())
+register_kind(ResonanceMapKind())
 register_kind(OrbitDecayKind())
 register_kind(BdotKind())
 register_kind(HysteresisKind())
@@ -53,6 +55,7 @@ __all__ = [
     "MomentCharacteristicKind",
     "OrbitDecayKind",
     "ResonanceKind",
+    "ResonanceMapKind",
     "RunContext",
     "StudyKind",
     "TorqueRatioKind",

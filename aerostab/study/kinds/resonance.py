@@ -16,7 +16,10 @@ Per case (one trajectory with fixed initial rates, usually on a decaying orbit):
 
 Only the per-period table is written (a few hundred rows per day), never the dense history.
 Hysteresis rods act when ``environment.torques`` lists ``hysteresis_rods`` (the ``rods`` section, a
-geomagnetic field and an epoch): the avoidance case of the paper's recommendation.
+geomagnetic field and an epoch): the avoidance case of the paper's recommendation
+(``studies/fig4_resonance_avoidance.yaml``). ``environment.torques: [aerodynamic_averaged,
+gravity_gradient]`` is the control without the spin-angle-dependent moment that excites (17)
+(``studies/fig4_resonance_controls.yaml``).
 """
 
 import math
@@ -41,19 +44,28 @@ OUTPUTS_DOC = """\
   altitude_km, omega_deg_s, lambda_deg_s, alpha_max_deg, alpha_min_deg` and one column
   `detuning_<relation>_deg_s` per relation (17) (NaN where λ is unresolved).
 - `resonance_jumps.csv`: one row per jump: `label, t_s, altitude_km, relation, relative_detuning,
-  envelope_before_deg, envelope_after_deg` (`relation`: the relation (17) whose relative detuning
-  |m ω − n λ|/(|m| ω) had the smallest median over the window before the jump, if below 0.1, else
-  empty; `relative_detuning`: that median).
+  omega_over_lambda, envelope_before_deg, envelope_after_deg` (`relation`: the relation (17) whose
+  relative detuning |m ω − n λ|/(|m| ω) had the smallest median over the window before the jump, if
+  below 0.1, else empty; `relative_detuning`: that median; `omega_over_lambda`: the median ω/λ there,
+  which names the combination when it is not one of (17)).
 - `resonance.png`: the envelope of α against time with the altitude (paper Fig. 4), the jumps
   marked; the detunings against altitude with the altitudes where the roll rate meets (19)–(21).
 - `summary.json`: `cases`: per case `{label, roll_rate_deg_s, jumps: [{t_s, altitude_km, relation,
-  relative_detuning, envelope_before_deg, envelope_after_deg}], critical_altitudes_km: {relation:
+  relative_detuning, omega_over_lambda, envelope_before_deg, envelope_after_deg}], critical_altitudes_km: {relation:
   [km, ...]}, periods, final_altitude_km, alpha_max_deg, failed}`.
 """
 
 
 #: The keys of a jump, in the order of resonance_jumps.csv (after the label).
-JUMP_KEYS = ("t_s", "altitude_km", "relation", "relative_detuning", "envelope_before_deg", "envelope_after_deg")
+JUMP_KEYS = (
+    "t_s",
+    "altitude_km",
+    "relation",
+    "relative_detuning",
+    "omega_over_lambda",
+    "envelope_before_deg",
+    "envelope_after_deg",
+)
 
 
 class ResonanceSection(Section):
@@ -117,10 +129,16 @@ class ResonanceKind(StudyKind):
         return [plot_resonance(results_dir)]
 
 
-def _critical_altitudes(study, altitudes_km, roll_deg_s) -> dict[str, list[float]]:
-    """Where ``roll_deg_s`` meets each critical curve (19)–(21) within ``altitudes_km``."""
+def orbit_period_s(orbit) -> float:
+    """Period of the circular orbit at the start altitude of an ``orbit`` section [s]."""
+    radius_m = orbit.earth_radius_km * 1e3 + orbit.altitude_km * 1e3
+    return 2.0 * math.pi * math.sqrt(radius_m**3 / orbit.mu_m3_s2)
+
+
+def critical_rate_curves(study, altitudes_km) -> dict[str, np.ndarray]:
+    """The critical roll rates ω_xkr(H) [°/s] of (19)–(21) at ``altitudes_km`` (closed form, circular flow)."""
     from aerostab.study.build import box_parameters, circular_flow
-    from aerostab.study.kinds.critical_rates import critical_curves, crossing_altitudes, fitted_m_nk
+    from aerostab.study.kinds.critical_rates import critical_curves, fitted_m_nk
 
     box = box_parameters(study.spacecraft)
     flow = circular_flow(
@@ -130,9 +148,21 @@ def _critical_altitudes(study, altitudes_km, roll_deg_s) -> dict[str, list[float
     _, rates = critical_curves(
         box, flow["dynamic_pressure_Pa"], m_nk, box["inertia_x_kg_m2"] / box["transverse_inertia_kg_m2"]
     )
+    return {name: np.rad2deg(np.asarray(value)) for name, value in rates.items()}
+
+
+def altitude_grid(low_km: float, high_km: float, step_km: float) -> np.ndarray:
+    """``step_km``-spaced altitudes from below ``low_km`` to above ``high_km``."""
+    return np.arange(math.floor(low_km / step_km) * step_km, high_km + step_km, step_km)
+
+
+def critical_altitudes(study, altitudes_km, roll_deg_s) -> dict[str, list[float]]:
+    """Where ``roll_deg_s`` meets each critical curve (19)–(21) within ``altitudes_km``."""
+    from aerostab.study.kinds.critical_rates import crossing_altitudes
+
     return {
-        name: crossing_altitudes(altitudes_km, np.rad2deg(np.asarray(value)), roll_deg_s)
-        for name, value in rates.items()
+        name: crossing_altitudes(altitudes_km, rates, roll_deg_s)
+        for name, rates in critical_rate_curves(study, altitudes_km).items()
     }
 
 
@@ -148,14 +178,9 @@ def _run_case(case) -> dict:
     frequencies = motion_frequencies(
         t[finite], np.deg2rad(columns["alpha_deg"][finite]), np.deg2rad(columns["phi_deg"][finite])
     )
-    orbit = study.orbit
-    radius_m = orbit.earth_radius_km * 1e3 + orbit.altitude_km * 1e3
-    period_s = 2.0 * math.pi * math.sqrt(radius_m**3 / orbit.mu_m3_s2)
     section = study.resonance
-    jumps = amplitude_jumps(frequencies, section.threshold_deg, section.window_orbits * period_s)
-    step = section.altitude_step_km
-    low, high = float(np.nanmin(altitude)), float(np.nanmax(altitude))
-    grid = np.arange(math.floor(low / step) * step, high + step, step)
+    jumps = amplitude_jumps(frequencies, section.threshold_deg, section.window_orbits * orbit_period_s(study.orbit))
+    grid = altitude_grid(float(np.nanmin(altitude)), float(np.nanmax(altitude)), section.altitude_step_km)
     roll = float(study.initial.rates.deg_s.x)
     return dict(
         label=case.label,
@@ -175,12 +200,13 @@ def _run_case(case) -> dict:
                 altitude_km=float(np.interp(jump.t_s, t, altitude)),
                 relation=jump.relation,
                 relative_detuning=finite_or_none(jump.relative_detuning),
+                omega_over_lambda=finite_or_none(jump.omega_over_lambda),
                 envelope_before_deg=jump.envelope_before_deg,
                 envelope_after_deg=jump.envelope_after_deg,
             )
             for jump in jumps
         ],
-        critical_altitudes_km=_critical_altitudes(study, grid, roll),
+        critical_altitudes_km=critical_altitudes(study, grid, roll),
         final_altitude_km=trajectory["final_altitude_km"],
         alpha_max_deg=trajectory["alpha_max_deg"],
         failed=trajectory["failed"],
