@@ -6,7 +6,8 @@
 # (relative to the orbital frame), 200 tip-offs with a Rayleigh transverse rate of scale 0.05 deg/s
 # in a random direction (the same 200 at every roll rate), RK4 steps of 2 s. A realisation jumps when
 # its envelope (the largest alpha over 600 s windows) rises by more than 20 deg within three orbits;
-# it is lost when the envelope exceeds 90 deg.
+# it is lost when the envelope exceeds 90 deg. A roll rate is clear when none of its tip-offs jumps
+# above 262 km (the largest such rate, with all smaller ones clear too, is the avoidance bound).
 #
 # Run:  aerostab run studies/resonance_map.yaml        (about 2 min on a 2-core CPU)
 name: resonance-map
@@ -41,3 +42,4 @@ resonance_map:
   window_s: 600
   threshold_deg: 20
   window_orbits: 3
+  clear_down_to_km: 262      # the largest roll rate none of whose tip-offs jumps above 262 km

@@ -21,6 +21,13 @@ def _row_position(rates, rolls: np.ndarray) -> np.ndarray:
     return np.interp(rates, rolls, np.arange(rolls.size, dtype=float), left=np.nan, right=np.nan)
 
 
+def _clear_text(case) -> str:
+    if case["largest_clear_roll_rate_deg_s"] is None:
+        return ""
+    where = "" if case.get("clear_down_to_km") is None else f" down to {case['clear_down_to_km']:g} km"
+    return f"largest clear roll rate{where}: {case['largest_clear_roll_rate_deg_s']:g} °/s"
+
+
 def plot_resonance_map(results_dir, file_name: str = "resonance_map.png") -> Path:
     """Draw ``resonance_map.png`` from the map's tables and ``summary.json`` (one row of panels per case)."""
     results_dir = Path(results_dir)
@@ -118,7 +125,7 @@ def plot_resonance_map(results_dir, file_name: str = "resonance_map.png") -> Pat
             )
         clear, closed = case["largest_clear_roll_rate_deg_s"], case["closed_form_clear_below_deg_s"]
         marks = (
-            (clear, f"largest clear roll rate {clear:g} °/s" if clear is not None else "", "0.3", ":", 0.98, "right"),
+            (clear, _clear_text(case), "0.3", ":", 0.98, "right"),
             (
                 closed,
                 f"closed form: below {closed:.2f} °/s\nno curve is met" if closed else "",

@@ -70,10 +70,18 @@ def test_fractions_and_intervals_are_those_of_the_realisations(short_map):
         assert entry["exceed_ci"] == pytest.approx(list(clopper_pearson(int(exceeded.sum()), 12)))
         jumped = np.isfinite(table["jump_altitude_km"][rows])
         assert entry["jump_fraction"] == pytest.approx(jumped.mean())
+        assert entry["jump_fraction_above_clear_km"] == entry["jump_fraction"]  # clear_down_to_km: none
         # an altitude of the descent: between the end of the run and the start
         for km in table["jump_altitude_km"][rows][jumped]:
             assert case["final_altitude_km"] - 0.5 < km <= 270.0
     assert exceeded_any  # the test would pass vacuously otherwise
+    # the largest clear rate: the last of the ascending rates before the first one with a jump
+    ascending = sorted(case["roll_rates"], key=lambda e: e["roll_rate_deg_s"])
+    clear = [
+        e["roll_rate_deg_s"]
+        for e in ascending[: next((i for i, e in enumerate(ascending) if e["jump_fraction"]), None)]
+    ]
+    assert case["largest_clear_roll_rate_deg_s"] == (clear[-1] if clear else None)
     assert (short_map.out_dir / "resonance_map.png").is_file()
 
 

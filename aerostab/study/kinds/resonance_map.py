@@ -20,8 +20,8 @@ Per roll rate: both fractions with their 95 % Clopper–Pearson intervals, the 5
 the jump altitudes, and where the roll rate meets each critical curve (19)–(21) (closed form,
 circular flow) over the band descended. Over the grid: the largest roll rate that stays clear of
 resonance (it and every smaller grid rate jump in at most ``resonance_map.clear_fraction`` of the
-realisations), beside the closed form's bound (the smallest critical rate at the start altitude:
-a smaller roll rate meets no curve during the descent).
+realisations above ``resonance_map.clear_down_to_km``), beside the closed form's bound (the
+smallest critical rate at the start altitude: a smaller roll rate meets no curve during the descent).
 
 Each (roll rate, chunk of realisations) is kept in the checkpoint folder as it finishes, so
 ``--resume`` continues an interrupted map.
@@ -55,9 +55,10 @@ OUTPUTS_DOC = """\
   fractions against the roll rate.
 - `summary.json`: `cases`: per case `{label, alpha_star_deg, threshold_deg, window_orbits,
   realisations_per_roll_rate, window_s, start_altitude_km, final_altitude_km (median),
-  largest_clear_roll_rate_deg_s, clear_fraction, closed_form_clear_below_deg_s, roll_rates:
-  [{roll_rate_deg_s, exceed_fraction, exceed_ci, jump_fraction, jump_ci, jump_altitude_km: {p05,
-  p50, p95}, critical_altitudes_km, failed}]}`,
+  largest_clear_roll_rate_deg_s, clear_fraction, clear_down_to_km, closed_form_clear_below_deg_s,
+  roll_rates: [{roll_rate_deg_s, exceed_fraction, exceed_ci, jump_fraction, jump_ci,
+  jump_fraction_above_clear_km, jump_altitude_km: {p05, p50, p95}, critical_altitudes_km,
+  failed}]}`,
   `realisation_days` (simulated, all cases).
 """
 
@@ -86,7 +87,13 @@ class ResonanceMapSection(Section):
     threshold_deg: float = option(20.0, gt=0, le=180, description="A jump raises the envelope by more than this ...")
     window_orbits: float = option(3.0, gt=0, le=100, description="... within this many orbits.")
     clear_fraction: float = option(
-        0.0, ge=0, lt=1, description="A roll rate is clear of resonance when at most this fraction of it jumps."
+        0.0, ge=0, lt=1, description="A roll rate is clear of resonance when at most this fraction of it jumps ..."
+    )
+    clear_down_to_km: float | None = option(
+        None,
+        gt=0,
+        description="... above this altitude (none: anywhere in the descent).",
+        default_text="none",
     )
     altitude_step_km: float = option(
         0.1, gt=0, le=10, description="Step of the altitude grid on which the critical curves (19)–(21) are met."

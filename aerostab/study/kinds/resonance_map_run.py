@@ -154,6 +154,8 @@ def run_map_case(case, index: int, context, bar) -> dict:
         jump_km = np.where(jump_window >= 0, window_start_km[j, lanes, np.maximum(jump_window, 0)], np.nan)
         exceed_km = np.where(exceed_window >= 0, window_start_km[j, lanes, np.maximum(exceed_window, 0)], np.nan)
         jump_fraction, jump_ci = _fraction(jump_window >= 0, valid)
+        down_to = -np.inf if section.clear_down_to_km is None else section.clear_down_to_km
+        jump_above, _ = _fraction(np.nan_to_num(jump_km, nan=-np.inf) >= down_to, valid)
         exceed_fraction, exceed_ci = _fraction(exceed_window >= 0, valid)
         jumped = jump_km[valid & np.isfinite(jump_km)]
         quantiles = _quantiles(jumped)
@@ -165,6 +167,7 @@ def run_map_case(case, index: int, context, bar) -> dict:
                 exceed_ci=exceed_ci,
                 jump_fraction=jump_fraction,
                 jump_ci=jump_ci,
+                jump_fraction_above_clear_km=jump_above,
                 jump_altitude_km=quantiles,
                 critical_altitudes_km=crossings,
                 failed=int(np.count_nonzero(failed)),
@@ -209,7 +212,8 @@ def run_map_case(case, index: int, context, bar) -> dict:
 
     clear = None
     for entry in sorted(entries, key=lambda e: e["roll_rate_deg_s"]):
-        if entry["jump_fraction"] is None or entry["jump_fraction"] > section.clear_fraction:
+        fraction = entry["jump_fraction_above_clear_km"]
+        if fraction is None or fraction > section.clear_fraction:
             break
         clear = entry["roll_rate_deg_s"]
     rates_at_start = [float(v[0]) for v in at_start.values() if np.isfinite(v[0])]
@@ -225,6 +229,7 @@ def run_map_case(case, index: int, context, bar) -> dict:
         final_altitude_km=finite_or_none(np.nanmedian(finals)) if np.any(np.isfinite(finals)) else None,
         largest_clear_roll_rate_deg_s=clear,
         clear_fraction=float(section.clear_fraction),
+        clear_down_to_km=section.clear_down_to_km,
         closed_form_clear_below_deg_s=min(rates_at_start, default=None),
         roll_rates=entries,
     )
