@@ -25,10 +25,10 @@ def plot_resonance(results_dir, file_name: str = "resonance.png") -> Path:
     summary = json.loads((results_dir / "summary.json").read_text(encoding="utf-8"))
     periods = read_table(results_dir / "resonance_periods.csv")
     cases = summary["cases"]
-    figure = Figure(figsize=(12.0, 4.6 * len(cases)), layout="constrained")
+    figure = Figure(figsize=(17.0, 4.6 * len(cases)), layout="constrained")
     FigureCanvasAgg(figure)
-    axes = np.atleast_2d(figure.subplots(len(cases), 2))
-    for (left, right), case in zip(axes, cases, strict=True):
+    axes = np.atleast_2d(figure.subplots(len(cases), 3, width_ratios=[1.2, 1.0, 0.8]))
+    for (left, right, rates), case in zip(axes, cases, strict=True):
         rows = periods["label"] == case["label"]
         t_h = periods["t_s"][rows] / 3600.0
         left.fill_between(
@@ -88,6 +88,56 @@ def plot_resonance(results_dir, file_name: str = "resonance.png") -> Path:
             "Detunings of (17) in the motion\n(dotted: the roll rate meets (19)–(21); dashed: jump)", fontsize=10
         )
         right.legend(fontsize=8, loc="best", markerscale=3)
+
+        for name, column, color in (("ω", "omega_deg_s", "C0"), ("λ", "lambda_deg_s", "C1")):
+            rates.plot(altitude, periods[column][rows], ".", ms=2.5, color=color, label=f"{name}, per α period")
+        for jump in case["jumps"]:
+            rates.axvline(jump["altitude_km"], color="C3", ls="--", lw=1.2)
+        rates.set_xlim(altitude.max(), altitude.min())
+        rates.set_xlabel("altitude H [km] (descending)")
+        rates.set_ylabel("frequency [°/s], measured in the motion")
+        rates.set_title("Oscillation frequency ω and mean spin rate λ", fontsize=10)
+        rates.legend(fontsize=8, loc="best", markerscale=3)
     path = results_dir / file_name
     figure.savefig(path, dpi=110)
+    return path
+
+
+def plot_resonance_fig5(results_dir, file_name: str = "resonance_fig5.png") -> Path:
+    """Draw ``resonance_fig5.png``: the critical curves (19)–(21) with each case's roll rate and its jumps
+    (paper Fig. 5 with the simulated points), from ``resonance_curves.csv`` and ``summary.json``."""
+    results_dir = Path(results_dir)
+    summary = json.loads((results_dir / "summary.json").read_text(encoding="utf-8"))
+    curves = read_table(results_dir / "resonance_curves.csv")
+    figure = Figure(figsize=(8.0, 5.0), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.subplots()
+    # the curves over the widest band any case descended (they do not depend on the case's roll rate)
+    widest = max(set(curves["label"]), key=lambda label: np.count_nonzero(curves["label"] == label))
+    for index, (relation, label) in enumerate(RELATION_LABELS.items()):
+        if relation == "omega=-4lambda":  # the same curve (19) as 3ω = 4λ
+            continue
+        rows = (curves["label"] == widest) & (curves["relation"] == relation)
+        axes.plot(curves["altitude_km"][rows], curves["omega_xkr_deg_s"][rows], color=f"C{index}", label=label)
+    for index, case in enumerate(summary["cases"]):
+        rows = curves["label"] == case["label"]
+        band = (np.min(curves["altitude_km"][rows]), np.max(curves["altitude_km"][rows]))
+        color = f"C{index + 4}"
+        axes.plot(band, [case["roll_rate_deg_s"]] * 2, color=color, lw=4, alpha=0.35, solid_capstyle="butt")
+        jumps = case["jumps"]
+        marker = dict(marker="*", ms=14, ls="none", mec="black", color=color)
+        axes.plot(
+            [jump["altitude_km"] for jump in jumps],
+            [case["roll_rate_deg_s"]] * len(jumps),
+            label=f"{case['label']}: " + (f"{len(jumps)} jump{'s' * (len(jumps) > 1)}" if jumps else "no jump"),
+            **marker,
+        )
+    axes.invert_xaxis()  # the descent runs left to right
+    axes.set_xlabel("altitude H [km]")
+    axes.set_ylabel("roll rate ω_x [°/s]")
+    axes.set_title("Critical roll rates (19)–(21) with the simulated jumps (cf. paper Fig. 5)\n"
+                   "bars: the altitudes each case descended through", fontsize=10)  # fmt: skip
+    axes.legend(fontsize=8, loc="best")
+    path = results_dir / file_name
+    figure.savefig(path, dpi=120)
     return path

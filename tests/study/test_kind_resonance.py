@@ -77,3 +77,17 @@ def test_segments_restart_the_integration_without_changing_the_motion():
     np.testing.assert_array_equal(pieces["columns"]["t_s"], whole["t_s"])
     np.testing.assert_allclose(pieces["columns"]["alpha_deg"], whole["alpha_deg"], atol=1e-6)
     np.testing.assert_allclose(pieces["columns"]["altitude_km"], whole["altitude_km"], atol=1e-9)
+
+
+def test_the_curves_table_holds_19_through_the_descent(descent):
+    """resonance_curves.csv: ω_xkr of (19) passes 0.4 °/s where the summary says the roll rate meets it."""
+    from aerostab.study.kinds.critical_rates import crossing_altitudes
+
+    curves = read_table(descent.out_dir / "resonance_curves.csv")
+    rows = curves["relation"] == "3omega=4lambda"
+    (case,) = descent.summary["cases"]
+    assert crossing_altitudes(curves["altitude_km"][rows], curves["omega_xkr_deg_s"][rows], 0.4) == pytest.approx(
+        case["critical_altitudes_km"]["3omega=4lambda"]
+    )
+    assert np.min(curves["altitude_km"]) <= case["final_altitude_km"] and np.max(curves["altitude_km"]) >= 270.0
+    assert (descent.out_dir / "resonance_fig5.png").is_file()

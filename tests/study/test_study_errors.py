@@ -117,8 +117,8 @@ def test_missing_values_without_preset(base_study):
             "environment",
             "torques",
             ["aero"],
-            "environment.torques[0]: must be one of 'aerodynamic', 'gravity_gradient', 'hysteresis_rods', "
-            "'residual_dipole', got 'aero'",
+            "environment.torques[0]: must be one of 'aerodynamic', 'gravity_gradient', 'aerodynamic_averaged', "
+            "'hysteresis_rods', 'residual_dipole', got 'aero'",
         ),
         ("environment", "torques", "aerodynamic", "environment.torques: must be a list, got 'aerodynamic'"),
         (

@@ -48,8 +48,13 @@ OUTPUTS_DOC = """\
   relative detuning |m ω − n λ|/(|m| ω) had the smallest median over the window before the jump, if
   below 0.1, else empty; `relative_detuning`: that median; `omega_over_lambda`: the median ω/λ there,
   which names the combination when it is not one of (17)).
-- `resonance.png`: the envelope of α against time with the altitude (paper Fig. 4), the jumps
-  marked; the detunings against altitude with the altitudes where the roll rate meets (19)–(21).
+- `resonance_curves.csv`: the critical curves (19)–(21) over the altitudes each case descends
+  through: `label, altitude_km, relation, omega_xkr_deg_s`.
+- `resonance.png`: per case, the envelope of α against time with the altitude (paper Fig. 4), the
+  jumps marked; the detunings against altitude with the altitudes where the roll rate meets
+  (19)–(21); ω and λ measured in the motion against altitude.
+- `resonance_fig5.png`: the critical curves (19)–(21) against altitude (paper Fig. 5) with each
+  case's roll rate over the altitudes it descended and its jumps on it.
 - `summary.json`: `cases`: per case `{label, roll_rate_deg_s, jumps: [{t_s, altitude_km, relation,
   relative_detuning, omega_over_lambda, envelope_before_deg, envelope_after_deg}], critical_altitudes_km: {relation:
   [km, ...]}, periods, final_altitude_km, alpha_max_deg, failed}`.
@@ -124,9 +129,9 @@ class ResonanceKind(StudyKind):
         return _outputs(runs)
 
     def plot(self, results_dir):
-        from aerostab.plotting.resonance import plot_resonance
+        from aerostab.plotting.resonance import plot_resonance, plot_resonance_fig5
 
-        return [plot_resonance(results_dir)]
+        return [plot_resonance(results_dir), plot_resonance_fig5(results_dir)]
 
 
 def orbit_period_s(orbit) -> float:
@@ -154,6 +159,18 @@ def critical_rate_curves(study, altitudes_km) -> dict[str, np.ndarray]:
 def altitude_grid(low_km: float, high_km: float, step_km: float) -> np.ndarray:
     """``step_km``-spaced altitudes from below ``low_km`` to above ``high_km``."""
     return np.arange(math.floor(low_km / step_km) * step_km, high_km + step_km, step_km)
+
+
+def curves_table(label: str, altitudes_km, curves: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The critical curves as table columns ``label, altitude_km, relation, omega_xkr_deg_s`` (one row per
+    altitude and relation)."""
+    rows = [(h, name, rate) for name, values in curves.items() for h, rate in zip(altitudes_km, values, strict=True)]
+    return dict(
+        label=np.full(len(rows), label, dtype=object),
+        altitude_km=np.array([r[0] for r in rows], dtype=float),
+        relation=np.array([r[1] for r in rows], dtype=object),
+        omega_xkr_deg_s=np.array([r[2] for r in rows], dtype=float),
+    )
 
 
 def critical_altitudes(study, altitudes_km, roll_deg_s) -> dict[str, list[float]]:
@@ -207,6 +224,7 @@ def _run_case(case) -> dict:
             for jump in jumps
         ],
         critical_altitudes_km=critical_altitudes(study, grid, roll),
+        curves=curves_table(case.label, grid, critical_rate_curves(study, grid)),
         final_altitude_km=trajectory["final_altitude_km"],
         alpha_max_deg=trajectory["alpha_max_deg"],
         failed=trajectory["failed"],
@@ -243,5 +261,11 @@ def _outputs(runs) -> KindOutputs:
     ]
     return KindOutputs(
         summary=dict(n_cases=len(cases), cases=cases),
-        tables={"resonance_periods.csv": periods, "resonance_jumps.csv": jumps_table},
+        tables={
+            "resonance_periods.csv": periods,
+            "resonance_jumps.csv": jumps_table,
+            "resonance_curves.csv": {
+                key: np.concatenate([r["curves"][key] for r in runs]) for key in runs[0]["curves"]
+            },
+        },
     )

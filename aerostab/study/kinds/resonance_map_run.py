@@ -17,7 +17,13 @@ from aerostab.montecarlo.checkpoints import (
 )
 from aerostab.montecarlo.statistics import clopper_pearson
 from aerostab.resonance_detection import first_envelope_jump, first_exceedance
-from aerostab.study.kinds.resonance import altitude_grid, critical_altitudes, critical_rate_curves, orbit_period_s
+from aerostab.study.kinds.resonance import (
+    altitude_grid,
+    critical_altitudes,
+    critical_rate_curves,
+    curves_table,
+    orbit_period_s,
+)
 from aerostab.study.kinds.resonance_map import _CHECKPOINT_FORMAT, chunk_size
 from aerostab.study.kinds.values import finite_or_none
 from aerostab.study.schema import grid_values
@@ -233,17 +239,11 @@ def run_map_case(case, index: int, context, bar) -> dict:
         closed_form_clear_below_deg_s=min(rates_at_start, default=None),
         roll_rates=entries,
     )
-    curve_rows = [(h, name, rate) for name, values in curves.items() for h, rate in zip(grid, values, strict=True)]
     return dict(
         summary=summary,
         rows=rows,
         realisations={key: np.concatenate(values) for key, values in per_realisation.items()},
-        curves=dict(
-            label=np.full(len(curve_rows), case.label, dtype=object),
-            altitude_km=np.array([r[0] for r in curve_rows]),
-            relation=np.array([r[1] for r in curve_rows], dtype=object),
-            omega_xkr_deg_s=np.array([r[2] for r in curve_rows]),
-        ),
+        curves=curves_table(case.label, grid, curves),
     )
 
 
