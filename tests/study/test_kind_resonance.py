@@ -69,10 +69,11 @@ def test_segments_restart_the_integration_without_changing_the_motion():
 
     study = copy.deepcopy(STUDY)
     del study["cases"]
-    study["simulation"].update(horizon_s=3000.0, output_step_s=5.0)
+    # the horizon and output step of tests/study/test_kind_resonance_map.py's trajectories: one compiled program
+    study["simulation"].update(horizon_s=6000.0, output_step_s=10.0)
     resolved = load_study(study).cases[0].study
     whole = run_trajectory_case(resolved)["columns"]
-    pieces = segmented_motion(resolved, max_segment_s=1000.0)
+    pieces = segmented_motion(resolved, max_segment_s=2000.0)
     assert pieces["segments"] == 3
     np.testing.assert_array_equal(pieces["columns"]["t_s"], whole["t_s"])
     np.testing.assert_allclose(pieces["columns"]["alpha_deg"], whole["alpha_deg"], atol=1e-6)
