@@ -25,6 +25,7 @@ from aerostab.dynamics import (
     flow_direction_and_rate_components_B,
     rhs_components,
 )
+from aerostab.environment.field_table import FieldTable
 from aerostab.environment.orbit import Environment, FieldTaylorExpansion, field_taylor_expansion
 from aerostab.rotations import safe_arccos
 from aerostab.simulate import RK4_TABLEAU, rk_step
@@ -206,7 +207,9 @@ def simulate_detumbling(
     empty (their records repeat the final time). The field is used through its Taylor expansion
     in time renewed at each cycle start (``field_per_stage`` below).
 
-    **Noise.** ``key`` given: cycle k, sample i draws its noise from ``fold_in(fold_in(key, k), i)``
+    **Noise.** ``key`` given: cycle k draws the standard normal noise of its n samples at once,
+    ``normal(fold_in(key, k), (n, 3))`` (row i for sample i; one counter-mode call per cycle instead
+    of one per sample: the sensor noise had cost 60 % of the loop, ``benchmarks/detumbling.py``)
     (pass ``aerostab.montecarlo.dispersions.realisation_key(seed, "sensor_noise", i)`` per
     realisation). ``key=None``: the sensor is ``magnetometer.ideal()`` (no noise, bias or
     quantisation; range clipping and coil residuals kept) — what gradient runs use.
@@ -259,7 +262,10 @@ def simulate_detumbling(
             (8.35 s) at 50 °/s. The expansion's coefficients are constants for autodiff (the
             time derivative reaches B through τ = t − t0, exactly to O(τ³)), so gradients with
             respect to the field model's or the orbit's own parameters need ``True``; those with
-            respect to the spacecraft, controller and cyclogram are unaffected.
+            respect to the spacecraft, controller and cyclogram are unaffected. A field that is a
+            :class:`aerostab.environment.field_table.FieldTable` (the field along a circular orbit,
+            tabulated once per study: what the detumbling study kinds use) is evaluated at every
+            stage, as it costs a cubic in time.
 
     Returns:
         :class:`DetumblingResult`.
@@ -371,7 +377,12 @@ def simulate_detumbling(
     )
 
     environment = model.environment
-    expand_field = environment.magnetic_field is not None and not field_per_stage
+    # a tabulated field (FieldTable) is already cheap at every stage: it needs no expansion
+    expand_field = (
+        environment.magnetic_field is not None
+        and not field_per_stage
+        and not isinstance(environment.magnetic_field, FieldTable)
+    )
 
     def expansion_at(t, y):
         """Coefficients (t0, b0, b1, b2) of the field's Taylor expansion along the orbit about t."""
@@ -394,7 +405,7 @@ def simulate_detumbling(
         zero = jnp.where(jnp.isnan(y_start[0]), 0.0, 0.0)  # batched like the state (see simulate)
 
         def step(carry, inputs):
-            y, derivative, dipole, recorded_dipole, expansion = carry
+            y, derivative, dipole, recorded_dipole, expansion, draws = carry
             step_start, step_end, index, weight, on, closes, starts_cycle, cycle_offset, records, renews = inputs
             cycle_index = group_index * record_every + cycle_offset
             cycle_start = cycle_index * period
@@ -412,12 +423,19 @@ def simulate_detumbling(
                 field_B = environment_at_components(phase_model, y, None, t)[1].field_B
                 derivative = jnp.where(starts_cycle, 0.0, derivative)
 
+                if key is not None:
+                    # the cycle's noise in one draw (one counter-mode call, not one per sample)
+                    draws = jax.lax.cond(
+                        starts_cycle,
+                        lambda _: jax.random.normal(jax.random.fold_in(key, cycle_index), (n_samples, 3)),
+                        lambda _: draws,
+                        None,
+                    )
+
                 def read(derivative):
-                    sample_key = None
-                    if key is not None:
-                        sample_key = jax.random.fold_in(jax.random.fold_in(key, cycle_index), index)
                     tau = sample_spacing * index
-                    reading = magnetometer.measure_with_coils(sample_key, field_B, dipole, tau + dt_delay)
+                    residual = magnetometer.coil_field_residual(tau + dt_delay, dipole)
+                    reading = magnetometer.measure_drawn(None if key is None else draws[index], field_B, residual)
                     return derivative + weight * reading
 
                 derivative = jax.lax.cond(index >= 0, read, lambda derivative: derivative, derivative)
@@ -427,12 +445,13 @@ def simulate_detumbling(
             else:
                 step_model = phase_model
             y = _rk4_step(step_model, t, clipped(cycle_start + step_end), y)
-            return (y, derivative, dipole, recorded_dipole, expansion), None
+            return (y, derivative, dipole, recorded_dipole, expansion, draws), None
 
         empty = jnp.zeros(3) + zero
         no_expansion = (zero, empty, empty, empty) if expand_field else None
-        (y_end, _, dipole, recorded_dipole, _), _ = jax.lax.scan(
-            step, (y_start, empty, previous_dipole, empty, no_expansion), step_table
+        no_draws = jnp.zeros((n_samples, 3)) + zero if active and key is not None else None
+        (y_end, _, dipole, recorded_dipole, _, _), _ = jax.lax.scan(
+            step, (y_start, empty, previous_dipole, empty, no_expansion, no_draws), step_table
         )
         return (y_end, dipole), (group_index * record_every * period, y_start, recorded_dipole)
 

@@ -1,4 +1,4 @@
-"""Detumbling throughput and memory: 1000 B-dot realisations from 90 °/s over three orbits (issue 5).
+"""Detumbling throughput: B-dot realisations from 90 °/s, the study kinds' program against its baselines (issues 5, 16).
 
 Case: ``samsat-qb50`` on a circular 400 km, 51.6° orbit (atmosphere co-rotating, GOST 4401-81),
 IGRF-14 to degree 13 at epoch 2025.5 (``--field dipole`` for the tilted dipole), aerodynamic +
@@ -6,13 +6,20 @@ gravity-gradient torques, B-dot (gain 2·10⁴ A·m²·s/T, 0.1 A·m² per axis,
 Δm = 0.1 s, Δc = 0.05 s, Δctr = 0.3 s, Δd = 0.25 s (short intervals for 90 °/s, docs/models.md#magnetic-control), the
 paper's magnetometer with noise (``sensor_noise`` stream), default RK4 steps
 (:class:`aerostab.detumbling.DetumblingSteps`). Each realisation starts at 90 °/s about a uniformly
-random body direction (``tip_off`` stream), body x along the flow. One record every
-``--record-every-s`` seconds.
+random body direction (``tip_off`` stream), body x along the flow. One record per cycle (as the
+study kinds record).
 
-Measured: compile time (once), run time per chunk of ``--chunk`` realisations (vmapped, one
-compiled function), throughput in realisation-orbits per second, peak resident memory of the
-process (and the device's peak memory where JAX reports it), and the outcome (damping time
-below 1 °/s, final rates) so that a run is also a sanity check.
+Three programs, side by side in one run on the same lanes:
+
+1. *expansion, one device*: the field's Taylor expansion renewed every control cycle (IGRF once per
+   cycle and realisation), the lanes vmapped on one CPU device (what the kinds ran before issue 16);
+2. *expansion, sharded*: the same, the lanes sharded over one CPU device per core;
+3. *table, sharded* (what the kinds run now): the field tabulated along the orbit once
+   (:mod:`aerostab.environment.field_table`), the lanes sharded.
+
+Measured per program: compile time, run time over the chunks, throughput in lane-RK4-steps/s and
+realisation-orbits/s; and for the whole process the peak resident memory, and the outcome of the
+last program (damping times, final rates) as a sanity check. The report names the CPU.
 
     python benchmarks/detumbling.py            # writes benchmarks/results/detumbling.{json,md}
     python benchmarks/detumbling.py --quick    # a few realisations over a minute: checks that it works
@@ -31,12 +38,13 @@ import jax
 
 from aerostab.compilation import configure_cpu_backend
 
-# as the CLI does (XLA's multi-output fusion; the detumbling runs on one device)
+# as the CLI does (XLA's multi-output fusion, one CPU device per core)
 configure_cpu_backend()
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from machine import cpu_name  # noqa: E402
 
 import aerostab as A  # noqa: E402
 from aerostab import compilation  # noqa: E402
@@ -44,8 +52,10 @@ from aerostab.control import BdotController, Cyclogram, Magnetometer, damping_ti
 from aerostab.detumbling import DetumblingSteps, simulate_detumbling  # noqa: E402
 from aerostab.environment import CircularOrbit, Environment, magnetic_field_from_name  # noqa: E402
 from aerostab.montecarlo.dispersions import realisation_keys  # noqa: E402
+from aerostab.montecarlo.ensemble import lanes_per_chunk, realisation_mesh  # noqa: E402
+from aerostab.study.kinds.magnetic import _SIMULATE_LANES, field_tabulated  # noqa: E402
 
-ORBIT_PERIOD_S = 5400.0  # "three orbits" = 16200 s (the issue's horizon)
+ORBIT_PERIOD_S = 5400.0
 THRESHOLD_DEG_S = 1.0
 SEED = 5
 
@@ -71,22 +81,13 @@ def initial_states(model, n: int, rate_deg_s: float):
     return jax.vmap(lambda rate: A.initial_state(model, 0.0, rate, rates_frame="inertial"))(rates)
 
 
-def peak_device_bytes():
-    try:
-        stats = jax.devices()[0].memory_stats()
-    except Exception:  # noqa: BLE001 - CPU backends report nothing
-        return None
-    return None if not stats else stats.get("peak_bytes_in_use")
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--realisations", type=int, default=1000)
-    parser.add_argument("--horizon-s", type=float, default=3 * ORBIT_PERIOD_S)
-    parser.add_argument("--chunk", type=int, default=250, help="realisations per vmapped call")
+    parser.add_argument("--realisations", type=int, default=256)
+    parser.add_argument("--horizon-s", type=float, default=ORBIT_PERIOD_S)
+    parser.add_argument("--chunk", type=int, default=256, help="realisations per call")
     parser.add_argument("--rate-deg-s", type=float, default=90.0)
     parser.add_argument("--field", choices=("igrf", "dipole"), default="igrf")
-    parser.add_argument("--record-every-s", type=float, default=10.0)
     parser.add_argument("--quick", action="store_true", help="4 realisations, 60 s, chunks of 2 (a smoke test)")
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     args = parser.parse_args()
@@ -96,7 +97,6 @@ def main():
 
     model, cyclogram, controller, magnetometer = build(args.field)
     period = float(cyclogram.period_s)
-    record_every = max(1, round(args.record_every_s / period))
     steps = DetumblingSteps()
     counts = steps.counts(cyclogram)
     steps_per_cycle = (cyclogram.n_samples - 1) * counts[0] + sum(counts[1:])
@@ -107,53 +107,68 @@ def main():
         flush=True,
     )
 
-    def one(y0, key):
-        return simulate_detumbling(
-            model,
-            y0,
-            args.horizon_s,
-            cyclogram=cyclogram,
-            magnetometer=magnetometer,
-            controller=controller,
-            key=key,
-            steps=steps,
-            record_every_cycles=record_every,
-        )
-
     y0_all = initial_states(model, args.realisations, args.rate_deg_s)
     keys_all = realisation_keys(SEED, "sensor_noise", jnp.arange(args.realisations))
-    batched = jax.jit(jax.vmap(one), compiler_options=compilation.compiler_options())  # as the study kinds
-    start = time.perf_counter()
-    compiled = batched.lower(y0_all[:chunk], keys_all[:chunk]).compile()
-    compile_s = time.perf_counter() - start
-    print(f"compile: {compile_s:.1f} s", flush=True)
+    mesh = realisation_mesh()
+    width = lanes_per_chunk(chunk, int(mesh.devices.size))
+    horizon = float(args.horizon_s)
 
-    chunk_times, rates, times, failed = [], [], None, []
-    for first in range(0, args.realisations, chunk):
-        lanes = np.arange(first, min(first + chunk, args.realisations))
-        padded = np.concatenate([lanes, np.full(chunk - lanes.size, lanes[-1])])
+    def one_device(model):
+        def one(y0, key):
+            return simulate_detumbling(
+                model, y0, horizon, cyclogram=cyclogram, magnetometer=magnetometer, controller=controller,
+                key=key, steps=steps,
+            )  # fmt: skip
+
+        return jax.jit(jax.vmap(one), compiler_options=compilation.compiler_options())
+
+    def sharded(model):
+        return lambda y0, keys: _SIMULATE_LANES(
+            mesh, model, y0, keys, horizon, cyclogram, magnetometer, controller, steps
+        )
+
+    table_model = field_tabulated(model, horizon, np.asarray(y0_all))
+    programs = {
+        "expansion, one device": one_device(model),
+        "expansion, sharded": sharded(model),
+        "table, sharded": sharded(table_model),
+    }
+    measured = {}
+    for name, program in programs.items():
+        chunk_times, rates, failed = [], [], []
         start = time.perf_counter()
-        result = compiled(y0_all[padded], keys_all[padded])
-        rate = np.asarray(jax.block_until_ready(result.rate_deg_s))[: lanes.size]
-        chunk_times.append(time.perf_counter() - start)
-        rates.append(rate)
-        failed.append(np.asarray(result.failed)[: lanes.size])
-        times = np.asarray(result.time_s)[0]
-        print(f"  chunk {first // chunk}: {chunk_times[-1]:.2f} s", flush=True)
+        first_lanes = np.minimum(np.arange(width), args.realisations - 1)  # the compiled width, as every chunk
+        jax.block_until_ready(program(y0_all[first_lanes], keys_all[first_lanes]).rate_deg_s)
+        compile_s = time.perf_counter() - start
+        for first in range(0, args.realisations, chunk):
+            lanes = np.arange(first, min(first + chunk, args.realisations))
+            padded = np.concatenate([lanes, np.full(width - lanes.size, lanes[-1])])
+            start = time.perf_counter()
+            result = program(y0_all[padded], keys_all[padded])
+            rate = np.asarray(jax.block_until_ready(result.rate_deg_s))[: lanes.size]
+            chunk_times.append(time.perf_counter() - start)
+            rates.append(rate)
+            failed.append(np.asarray(result.failed)[: lanes.size])
+            times = np.asarray(result.time_s)[0]
+        run_s = float(sum(chunk_times))
+        measured[name] = dict(
+            compile_s=compile_s - chunk_times[0],  # the first call compiled and ran one chunk's worth
+            run_s=run_s,
+            rk4_steps_per_s=args.realisations * n_cycles * steps_per_cycle / run_s,
+            realisation_orbits_per_s=args.realisations * horizon / ORBIT_PERIOD_S / run_s,
+        )
+        print(f"  {name}: {run_s:.1f} s, {measured[name]['rk4_steps_per_s']:.3g} lane-RK4-steps/s", flush=True)
     rates = np.concatenate(rates)
     failed = np.concatenate(failed)
-    run_s = float(sum(chunk_times))
     damping = damping_time_s(times, rates, THRESHOLD_DEG_S)
     damped = np.isfinite(damping)
-    realisation_orbits = args.realisations * args.horizon_s / ORBIT_PERIOD_S
-    peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    device_peak = peak_device_bytes()
+    baseline = measured["expansion, one device"]["rk4_steps_per_s"]
     summary = dict(
         date_utc=datetime.now(UTC).isoformat(timespec="seconds"),
         quick=bool(args.quick),
         machine=dict(
+            cpu=cpu_name(),
             platform=platform.platform(),
-            processor=platform.processor(),
             jax=jax.__version__,
             backend=jax.default_backend(),
             devices=[str(d) for d in jax.devices()],
@@ -170,21 +185,17 @@ def main():
             horizon_s=args.horizon_s,
             realisations=args.realisations,
             chunk=chunk,
+            compiled_lanes=width,
             cycles=n_cycles,
             rk4_steps_per_cycle=steps_per_cycle,
             rk4_step_counts=dict(zip(("measure_per_sample", "compute", "control", "delay"), counts, strict=True)),
             records=int(times.size),
-            record_every_cycles=record_every,
         ),
-        compile_s=compile_s,
-        run_s=run_s,
-        chunk_s=chunk_times,
-        realisation_orbits_per_s=realisation_orbits / run_s,
-        seconds_per_realisation=run_s / args.realisations,
-        rk4_steps_per_s=args.realisations * n_cycles * steps_per_cycle / run_s,
-        peak_rss_MB=peak_rss_mb,
-        peak_device_bytes=device_peak,
-        outcome=dict(
+        programs={
+            name: dict(values, speed_up=values["rk4_steps_per_s"] / baseline) for name, values in measured.items()
+        },
+        peak_rss_MB=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        outcome_of_the_last_program=dict(
             failed=int(failed.sum()),
             damping_threshold_deg_s=THRESHOLD_DEG_S,
             damped_fraction=float(np.mean(damped)),
@@ -200,31 +211,30 @@ def main():
     args.out.mkdir(parents=True, exist_ok=True)
     stem = "detumbling_quick" if args.quick else "detumbling"
     (args.out / f"{stem}.json").write_text(json.dumps(summary, indent=2) + "\n")
-    outcome = summary["outcome"]
+    outcome = summary["outcome_of_the_last_program"]
     lines = [
-        "# Detumbling benchmark (issue 5)",
+        "# Detumbling benchmark (issues 5, 16)",
         "",
-        f"{summary['date_utc']}, {summary['machine']['backend']} ({', '.join(summary['machine']['devices'])}), "
-        f"JAX {jax.__version__}{' — quick smoke run' if args.quick else ''}.",
+        f"{summary['date_utc']}, {summary['machine']['cpu']}, {summary['machine']['backend']} "
+        f"({', '.join(summary['machine']['devices'])}), JAX {jax.__version__}"
+        f"{' — quick smoke run' if args.quick else ''}.",
         "",
         f"{args.realisations} realisations of `samsat-qb50` from {args.rate_deg_s} °/s (random directions) over "
         f"{args.horizon_s:g} s, field `{args.field}`, aerodynamic + gravity gradient + B-dot coils, cyclogram "
-        f"0.1/0.05/0.3/0.25 s ({n_cycles} cycles, {steps_per_cycle} RK4 steps per cycle), noise on, chunks of {chunk}.",
+        f"0.1/0.05/0.3/0.25 s ({n_cycles} cycles, {steps_per_cycle} RK4 steps per cycle), noise on, chunks of "
+        f"{chunk} ({width} compiled lanes).",
         "",
-        "| quantity | value |",
-        "|---|---|",
-        f"| compile | {compile_s:.1f} s |",
-        f"| run (all chunks) | {run_s:.1f} s |",
-        f"| per realisation | {run_s / args.realisations:.3f} s |",
-        f"| throughput | {summary['realisation_orbits_per_s']:.2f} realisation-orbits/s |",
-        f"| RK4 steps (lanes × steps) | {summary['rk4_steps_per_s']:.3g} /s |",
-        f"| peak resident memory | {peak_rss_mb:.0f} MB |",
-        f"| peak device memory | {'n/a' if device_peak is None else f'{device_peak / 2**20:.0f} MB'} |",
-        f"| failed | {outcome['failed']} |",
-        f"| damped below {THRESHOLD_DEG_S} °/s | {100 * outcome['damped_fraction']:.1f} % |",
-        f"| damping time 5/50/95 % | {outcome['damping_time_s_quantiles']} |",
-        f"| final rate 5/50/95 % [°/s] | {outcome['final_rate_deg_s_quantiles']} |",
-        f"| spun up | {outcome['spun_up']} |",
+        "| program | compile [s] | run [s] | lane-RK4-steps/s | realisation-orbits/s | speed-up |",
+        "|---|---|---|---|---|---|",
+        *(
+            f"| {name} | {v['compile_s']:.1f} | {v['run_s']:.1f} | {v['rk4_steps_per_s']:.3g} | "
+            f"{v['realisation_orbits_per_s']:.2f} | {v['speed_up']:.1f}× |"
+            for name, v in summary["programs"].items()
+        ),
+        "",
+        f"Peak resident memory {summary['peak_rss_MB']:.0f} MB. Outcome of the last program: {outcome['failed']} "
+        f"failed, {100 * outcome['damped_fraction']:.1f} % damped below {THRESHOLD_DEG_S} °/s, final rate "
+        f"5/50/95 % {outcome['final_rate_deg_s_quantiles']} °/s, {outcome['spun_up']} spun up.",
         "",
     ]
     (args.out / f"{stem}.md").write_text("\n".join(lines))

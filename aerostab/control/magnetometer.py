@@ -163,11 +163,18 @@ class Magnetometer(eqx.Module):
             coil_field_B: the coils' field at the sensor (3,) [T], usually
                 :meth:`coil_field_residual` (``None``: coils off and decayed).
         """
+        draw = None if key is None else jax.random.normal(key, (3,), dtype=jnp.result_type(float))
+        return self.measure_drawn(draw, B_true_B, coil_field_B)
+
+    def measure_drawn(self, standard_normal, B_true_B, coil_field_B=None):
+        """:meth:`measure` with the noise's standard normal draw ``ν`` (3,) given (``None``: no noise), so
+        that a caller can draw many samples' noise at once (:func:`aerostab.detumbling.simulate_detumbling`
+        draws a control cycle's in one call)."""
         field = jnp.asarray(B_true_B, dtype=float) + self.bias_T
         if coil_field_B is not None:
             field = field + jnp.asarray(coil_field_B, dtype=float)
-        if key is not None:
-            field = field + self.noise_std_T * jax.random.normal(key, (3,), dtype=field.dtype)
+        if standard_normal is not None:
+            field = field + self.noise_std_T * standard_normal
         field = jnp.clip(field, -self.range_T, self.range_T)
         return self._quantise(field)
 

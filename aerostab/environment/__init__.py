@@ -12,6 +12,11 @@ __getattr__, __dir__, __all__ = lazy_exports(
             "TabulatedAtmosphere",
             "load_table_atmosphere",
         ),
+        "aerostab.environment.field_table": (
+            "DEFAULT_FIELD_TABLE_STEP_S",
+            "FieldTable",
+            "field_table_along_orbit",
+        ),
         "aerostab.environment.geomagnetic": (
             "IGRF",
             "MAGNETIC_FIELD_MODELS",

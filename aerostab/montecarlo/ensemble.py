@@ -205,18 +205,19 @@ def _integrate(model, y0, horizon_s, integrator):
     return jax.vmap(one)(y0)
 
 
-def shard_lanes(mesh, model, y0, lane_function):
-    """``lane_function(model, y0)`` with the lanes of ``y0`` sharded over ``mesh`` (``shard_map``: each
-    device integrates its own lanes in its own loop, no communication; the model is replicated).
-    Call it inside a compiled function; ``lane_function`` returns a pytree of per-lane arrays."""
-    dynamic, static = eqx.partition(model, eqx.is_array)
+def shard_lanes(mesh, shared, lanes, lane_function):
+    """``lane_function(shared, lanes)`` with the leading (lane) axis of every array of ``lanes`` (a pytree)
+    sharded over ``mesh`` (``shard_map``: each device integrates its own lanes in its own loop, no
+    communication) and ``shared`` (the model and whatever else every lane uses) replicated. Call it
+    inside a compiled function; ``lane_function`` returns a pytree of per-lane arrays."""
+    dynamic, static = eqx.partition(shared, eqx.is_array)
 
-    def local(dynamic, y0):
-        return lane_function(eqx.combine(dynamic, static), y0)
+    def local(dynamic, lanes):
+        return lane_function(eqx.combine(dynamic, static), lanes)
 
-    lanes = PartitionSpec(REALISATION_AXIS)
-    return jax.shard_map(local, mesh=mesh, in_specs=(PartitionSpec(), lanes), out_specs=lanes, check_vma=False)(
-        dynamic, y0
+    spec = PartitionSpec(REALISATION_AXIS)
+    return jax.shard_map(local, mesh=mesh, in_specs=(PartitionSpec(), spec), out_specs=spec, check_vma=False)(
+        dynamic, lanes
     )
 
 

@@ -65,6 +65,7 @@ from aerostab import compilation
 from aerostab.control import metrics
 from aerostab.detumbling import DetumblingSteps, simulate_detumbling
 from aerostab.dynamics import STATE_SIZE, initial_state
+from aerostab.environment.field_table import DEFAULT_FIELD_TABLE_STEP_S, field_table_along_orbit
 from aerostab.montecarlo.checkpoints import (
     chunk_path,
     dotted_inputs,
@@ -78,7 +79,7 @@ from aerostab.montecarlo.checkpoints import (
     save_chunk,
 )
 from aerostab.montecarlo.dispersions import realisation_keys, sample_batch
-from aerostab.montecarlo.ensemble import whole_vector_lanes
+from aerostab.montecarlo.ensemble import lanes_per_chunk, realisation_mesh, shard_lanes
 from aerostab.study.build import (
     build_controller,
     build_cyclogram,
@@ -176,24 +177,44 @@ def damping_distribution(damping_time_s, failed) -> dict:
     )
 
 
-def _simulate_lanes(model, y0s, keys, horizon_s, cyclogram, magnetometer, controller, steps):
-    def one(y0, key):
-        return simulate_detumbling(
-            model,
-            y0,
-            horizon_s,
-            cyclogram=cyclogram,
-            magnetometer=magnetometer,
-            controller=controller,
-            key=key,
-            steps=steps,
-        )
+def _simulate_lanes(mesh, model, y0s, keys, horizon_s, cyclogram, magnetometer, controller, steps):
+    """Every lane's detumbling, the lanes sharded over the devices of ``mesh`` (one loop per device)."""
 
-    return jax.vmap(one)(y0s, keys)
+    def lanes(shared, lane_inputs):
+        model, cyclogram, magnetometer, controller = shared
+
+        def one(y0, key):
+            return simulate_detumbling(
+                model,
+                y0,
+                horizon_s,
+                cyclogram=cyclogram,
+                magnetometer=magnetometer,
+                controller=controller,
+                key=key,
+                steps=steps,
+            )
+
+        return jax.vmap(one)(*lane_inputs)
+
+    return shard_lanes(mesh, (model, cyclogram, magnetometer, controller), (y0s, keys), lanes)
 
 
 #: One compiled function per static structure (cyclogram sample count, horizon, lanes per chunk).
 _SIMULATE_LANES = compilation.filter_jit(_simulate_lanes)
+
+
+def field_tabulated(model, horizon_s: float, y0_all) -> object:
+    """``model`` with its field tabulated along the orbit once for all lanes
+    (:func:`aerostab.environment.field_table.field_table_along_orbit`) where every lane shares the orbit:
+    no decay, one start argument of latitude. Otherwise ``model`` as it is (the Taylor expansion per
+    control cycle, :func:`aerostab.detumbling.simulate_detumbling`)."""
+    environment = model.environment
+    u0 = np.asarray(y0_all)[:, 8]
+    if environment.magnetic_field is None or environment.orbit.decay or np.ptp(u0) != 0.0:
+        return model
+    table = field_table_along_orbit(environment, horizon_s, DEFAULT_FIELD_TABLE_STEP_S, float(u0[0]))
+    return eqx.tree_at(lambda m: m.environment.magnetic_field, model, table)
 
 
 @eqx.filter_jit
@@ -222,7 +243,10 @@ def chunk_lanes(montecarlo, n_lanes: int, n_records: int) -> int:
 
 def _run_chunk(model, y0s, keys, horizon_s, cyclogram, magnetometer, controller, steps, count: int) -> dict:
     """One chunk of lanes (padded to the compiled width): numpy records of its first ``count`` lanes."""
-    result = jax.device_get(_SIMULATE_LANES(model, y0s, keys, horizon_s, cyclogram, magnetometer, controller, steps))
+    mesh = realisation_mesh()
+    result = jax.device_get(
+        _SIMULATE_LANES(mesh, model, y0s, keys, horizon_s, cyclogram, magnetometer, controller, steps)
+    )
     keep = slice(0, count)
     return dict(
         time_s=np.asarray(result.time_s, dtype=float)[0],
@@ -290,6 +314,7 @@ class _Group:
 
     members: list[int]
     model: object
+    run_model: object
     magnetometer: object
     controller: object
     cyclogram: object
@@ -355,6 +380,7 @@ def _prepare_group(cases, members, position: int, context, kind_name: str) -> _G
     return _Group(
         members=list(members),
         model=model,
+        run_model=field_tabulated(model, horizon_s, y0_all),
         magnetometer=magnetometer,
         controller=controller,
         cyclogram=cyclogram,
@@ -372,10 +398,11 @@ def _prepare_group(cases, members, position: int, context, kind_name: str) -> _G
 def _compute_chunk(group: _Group, start: int, stop: int) -> dict:
     """The records of lanes ``start … stop − 1`` of a group (what a chunk file holds)."""
     lanes = np.arange(start, stop)
-    width = whole_vector_lanes(group.chunk)  # as in the ensemble: no lane in a loop's scalar tail
+    # as in the ensemble: whole vector registers on every device (no lane in a loop's scalar tail)
+    width = lanes_per_chunk(group.chunk, int(realisation_mesh().devices.size))
     padded = np.concatenate([lanes, np.full(width - lanes.size, lanes[-1])])
     part = _run_chunk(
-        group.model,
+        group.run_model,
         group.y0_all[padded],
         group.keys_all[padded],
         group.horizon_s,
