@@ -1,6 +1,7 @@
 """Figures of the magnetic kinds (``bdot``, ``hysteresis``) from their saved tables: |ω|(t), α(t),
 the damping-time table and the damping-time distribution (paper Figs. 10, 12-14)."""
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -89,6 +90,11 @@ def _paper_marks(axis, study, cases, members, labels, pair_of, omega0, t_end) ->
 
 def _study(results_dir: Path) -> dict:
     return yaml.safe_load((results_dir / "study.yaml").read_text(encoding="utf-8")) or {}
+
+
+def _summary(results_dir: Path) -> dict:
+    path = results_dir / "summary.json"
+    return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
 
 
 def _threshold(study: dict) -> float | None:
@@ -318,6 +324,18 @@ def plot_damping_table(results_dir, file_name: str = "damping_table.png") -> Pat
     )
     if np.isfinite(horizon):
         axis.axhline(horizon, color="0.4", lw=0.8, ls=":", label="horizon (open: not damped, x: spin-up)")
+    comparison = _summary(results_dir).get("paper_comparison") or []
+    for index, row in enumerate(comparison):
+        low, high = row["paper"]["damping_time_s"]
+        axis.plot(
+            [row["omega0_deg_s"]] * 2,
+            [low, high],
+            color="0.25",
+            lw=5,
+            alpha=0.35,
+            solid_capstyle="butt",
+            label="the paper's range at its recommended cyclogram" if index == 0 else None,
+        )
     axis.set_xlabel("initial rate ω0 [deg/s]")
     axis.set_ylabel("damping time [s]")
     axis.set_ylim(bottom=0.0)

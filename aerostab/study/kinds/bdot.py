@@ -22,6 +22,7 @@ distribution of the damping time (Monte Carlo over tip-off directions and sensor
 import numpy as np
 
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
+from aerostab.study.kinds.bdot_paper import paper_comparison, paper_comparison_markdown
 from aerostab.study.kinds.magnetic_sections import (
     COMMON_SECTIONS,
     SECTIONS,
@@ -38,7 +39,12 @@ OUTPUTS_DOC = """\
   rods, dt_compute_s, dt_delay_s, gain, realisations, failed, initial_rate_deg_s, max_rate_deg_s,
   spun_up_fraction, damped_fraction, damping_time_s_quantiles {"0.05", "0.25", "0.5", "0.75",
   "0.95"}}`; `recommended`: per initial rate `{omega0_deg_s, dt_measure_s, dt_control_s,
-  damping_time_s, label}`, the fastest case that damps and never spins up (nulls if none does).
+  damping_time_s, label}`, the fastest case that damps and never spins up (nulls if none does);
+  `paper_comparison`: per initial rate of the paper's table that the study ran `{omega0_deg_s,
+  paper: {dt_measure_s, dt_control_s, damping_time_s: [shortest, longest]},
+  ours_at_paper_cyclogram, ours_recommended}` (each `{label, dt_measure_s, dt_control_s,
+  damping_time_s, damping_time_s_q05, damping_time_s_q95, damped_fraction, spun_up}`, null when
+  not run).
   `omega0_deg_s` is |ω0| as given (null for a random magnitude); `damping_time_s` is null when
   the rate does not stay below the threshold within the horizon; with several realisations it
   is their median (never-damped counted as +∞), `final_rate_deg_s` the median, `spun_up` true
@@ -46,7 +52,9 @@ OUTPUTS_DOC = """\
 - `damping_table.csv`: one row per case: `omega0_deg_s, dt_measure_s, dt_control_s,
   damping_time_s, final_rate_deg_s, spun_up, recommended, label`.
 - `damping_table.md`: the same as a Markdown table, initial rates down, (Δm, Δctr) across
-  (one row per case when other keys vary too), the recommended cyclogram per rate in bold.
+  (one row per case when other keys vary too), the recommended cyclogram per rate in bold; cells
+  give the median and, with several realisations, the 5–95 % range; then the paper's table beside
+  ours, row by row.
 - `detumbling_cases.csv`: one row per case: `case_index` (its index in the study, 0, 1, …), `label`,
   the case's parameters (`omega0_deg_s, dt_measure_s, dt_compute_s, dt_control_s, dt_delay_s,
   gain, control, rods, realisations`) and the summary's numbers (quantiles as `damping_q05_s` …
@@ -123,6 +131,10 @@ def _cell(entry, chosen: set) -> str:
         text = "—"
     else:
         text = f"{entry['damping_time_s']:.0f}"
+        quantiles = entry.get("damping_time_s_quantiles") or {}
+        low, high = quantiles.get("0.05"), quantiles.get("0.95")
+        if entry["realisations"] > 1 and low is not None:
+            text += f" ({low:.0f}–{'∞' if high is None else f'{high:.0f}'})"
     return f"**{text}**" if entry["label"] in chosen else text
 
 
@@ -195,10 +207,12 @@ class BdotKind(StudyKind):
         threshold = cases[0].study.detumbling.rate_threshold_deg_s
         horizons = sorted({case.study.simulation.horizon_s for case in cases})
         horizon_text = f"{horizons[0]:g} s" if len(horizons) == 1 else f"{horizons[0]:g} to {horizons[-1]:g} s"
+        comparison = paper_comparison(entries, recommended)
         markdown = damping_table_markdown(entries, recommended, threshold, horizon_text)
+        markdown += paper_comparison_markdown(comparison)
         (context.out_dir / "damping_table.md").write_text(markdown, encoding="utf-8")
         tables = {"damping_table.csv": damping_table(entries, recommended)}
-        return detumbling_outputs(cases, runs, entries, tables, recommended=recommended)
+        return detumbling_outputs(cases, runs, entries, tables, recommended=recommended, paper_comparison=comparison)
 
     def plot(self, results_dir):
         from aerostab.plotting.detumbling import (
