@@ -88,6 +88,22 @@ DIFFERENCES: dict[str, list[Difference]] = {
             "from h = 2 s to 0.5 s, fig4_resonance_controls).",
         ),
     ],
+    "bdot-paper-table": [
+        Difference(
+            "B-dot damping time at 90 °/s with the paper's (Δm, Δctr) = (1.5 s, 1 s) [s]",
+            "23000–47000",
+            lambda s: next(
+                {"median": c["damping_time_s"], "q05": c["damping_time_s_quantiles"]["0.05"],
+                 "q95": c["damping_time_s_quantiles"]["0.95"]}
+                for c in s["cases"]
+                if c["omega0_deg_s"] == 90 and (c["dt_measure_s"], c["dt_control_s"]) == (1.5, 1.0)
+            ),  # fmt: skip
+            "The paper does not state its dipole limit, gain, compute interval, sample rate or damping "
+            "threshold; ours (0.1 A·m² per axis, 2e4 A·m²·s/T, 0.1 s, 20 Hz, 2 °/s) are assumptions, and the "
+            "dipole limit sets the time scale (the damping time from a fast tumble scales about as "
+            "J ω0/(m B)). Not calibrated yet.",
+        ),
+    ],
     "resonance-map": [
         Difference(
             "roll rates at which tip-offs jump in two days of descent from 270 km [°/s: fraction]",
