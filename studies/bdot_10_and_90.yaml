@@ -6,7 +6,7 @@
 # Everything else as in bdot_damping_table.yaml (400 km, 51.6 deg, epoch 2026-01-01, IGRF-14, gain
 # 2e4 A m^2 s/T, 0.2 A per axis on 0.5 m^2 coils, the paper's magnetometer sampled at 20 Hz, seed 1).
 #
-# Run:  aerostab run studies/bdot_10_and_90.yaml        (about 2 min on a 2-core CPU)
+# Run:  aerostab run studies/bdot_10_and_90.yaml        (about 30 s on a 2-core CPU)
 name: bdot-10-and-90
 kind: bdot
 description: >

@@ -16,7 +16,7 @@
 # below 2 deg/s to the end of the horizon (null if not within it); the recommended cyclogram per rate is the fastest case that never spins up
 # (damping_table.md, summary.json "recommended").
 #
-# Run:  aerostab run studies/bdot_damping_table.yaml        (about 8 min on a 2-core CPU: 12 compilations)
+# Run:  aerostab run studies/bdot_damping_table.yaml        (about 4 min on a 2-core CPU: 12 compilations)
 # A quick look:  aerostab run studies/bdot_damping_table.yaml --set sweep.initial.rates.magnitude_deg_s=[10,90]
 name: bdot-damping-table
 kind: bdot

@@ -9,7 +9,7 @@
 # IGRF-14, gain 2e4 A m^2 s/T, 0.1 A m^2 per axis, dt_compute = 0.1 s, dt_delay = 0.25 s, the
 # paper's magnetometer sampled at 20 Hz, seed 1).
 #
-# Run:  aerostab run studies/bdot_monte_carlo.yaml        (about 1.5 min on a 2-core CPU)
+# Run:  aerostab run studies/bdot_monte_carlo.yaml        (about 30 s on a 2-core CPU)
 # A quick look:  aerostab run studies/bdot_monte_carlo.yaml --set montecarlo.realisations=20
 name: bdot-monte-carlo
 kind: bdot

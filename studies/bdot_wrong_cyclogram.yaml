@@ -8,7 +8,7 @@
 # epoch 2026-01-01, IGRF-14, tumble about body z, gain 2e4 A m^2 s/T, 0.1 A m^2 per axis,
 # dt_compute = 0.1 s, dt_delay = 0.25 s, the paper's magnetometer sampled at 20 Hz, seed 1).
 #
-# Run:  aerostab run studies/bdot_wrong_cyclogram.yaml        (about 4 min on a 2-core CPU)
+# Run:  aerostab run studies/bdot_wrong_cyclogram.yaml        (about 45 s on a 2-core CPU)
 name: bdot-wrong-cyclogram
 kind: bdot
 description: >

@@ -13,7 +13,7 @@
 # orbital frame (assumed), the B-dot cases nose-first at 30 deg/s about body z (inertial), cyclogram
 # (0.5 s, 0.1 s, 0.5 s, 0.25 s), gain 2e4 A m^2 s/T, 0.1 A m^2 per axis, magnetometer sampled at 20 Hz.
 #
-# Run:  aerostab run studies/hysteresis_rods.yaml        (about 5 min on a 2-core CPU)
+# Run:  aerostab run studies/hysteresis_rods.yaml        (about 1 min on a 2-core CPU)
 name: hysteresis-rods
 kind: hysteresis
 description: >
