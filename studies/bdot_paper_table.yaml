@@ -10,7 +10,7 @@
 # paper's longest time (47000 s at 90 deg/s). damping_table.md puts the paper's range beside our median
 # and 5-95 % range, row by row.
 #
-# Run:  aerostab run studies/bdot_paper_table.yaml        (about 8 min on a 2-core CPU: 5 compilations)
+# Run:  aerostab run studies/bdot_paper_table.yaml        (about 7 min on a 2-core CPU: 5 compilations)
 name: bdot-paper-table
 kind: bdot
 description: >
