@@ -93,11 +93,14 @@ DIFFERENCES: dict[str, list[Difference]] = {
             "B-dot damping time at 90 °/s with the paper's (Δm, Δctr) = (1.5 s, 1 s) [s]",
             "23000–47000",
             lambda s: next(
-                {"median": c["damping_time_s"], "q05": c["damping_time_s_quantiles"]["0.05"],
-                 "q95": c["damping_time_s_quantiles"]["0.95"]}
+                {
+                    "median": c["damping_time_s"],
+                    "q05": c["damping_time_s_quantiles"]["0.05"],
+                    "q95": c["damping_time_s_quantiles"]["0.95"],
+                }
                 for c in s["cases"]
                 if c["omega0_deg_s"] == 90 and (c["dt_measure_s"], c["dt_control_s"]) == (1.5, 1.0)
-            ),  # fmt: skip
+            ),
             "The paper does not state its dipole limit, gain, compute interval, sample rate or damping "
             "threshold; ours (0.1 A·m² per axis, 2e4 A·m²·s/T, 0.1 s, 20 Hz, 2 °/s) are assumptions, and the "
             "dipole limit sets the time scale (the damping time from a fast tumble scales about as "
