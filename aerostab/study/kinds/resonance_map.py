@@ -160,7 +160,7 @@ class ResonanceMapKind(StudyKind):
             windows = math.ceil(study.simulation.horizon_s / study.resonance_map.window_s)
             total += SizeEstimate(
                 lane_steps=float(n) * study.simulation.horizon_s / study.simulation.step_s,
-                memory_bytes=float(n) * windows * 16 * 2,
+                memory_bytes=float(n) * windows * 16,  # α max and altitude per window (envelopes.WINDOW_BYTES)
                 table_rows=float(n),
             )
         return total
