@@ -44,3 +44,10 @@ def test_the_paper_s_table_has_five_cyclograms_over_nine_rates():
     cyclograms = {cyclogram for cyclogram, _ in PAPER_TABLE.values()}
     assert cyclograms == {(1.5, 1.0), (2.0, 1.5), (2.0, 2.0), (2.0, 3.0), (3.0, 4.0)}
     assert all(low < high for _, (low, high) in PAPER_TABLE.values())
+
+
+def test_no_comparison_when_other_keys_vary_too():
+    """Two cases at the paper's cyclogram at 90 °/s (e.g. two dipole limits): no row stands for "ours"."""
+    entries = [_entry(90.0, 1.5, 1.0, 30000.0), {**_entry(90.0, 1.5, 1.0, 20000.0), "label": "other limit"}]
+    assert paper_comparison(entries, recommended_cyclograms(entries)) == []
+    assert paper_comparison_markdown([]) == ""

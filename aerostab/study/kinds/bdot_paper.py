@@ -40,7 +40,14 @@ def _ours(entry) -> dict | None:
 
 def paper_comparison(entries: list[dict], recommended: list[dict]) -> list[dict]:
     """Per initial rate of the paper's table that the study ran: the paper's cyclogram and range, ours at
-    the paper's cyclogram (null when the study did not run it) and our recommended cyclogram."""
+    the paper's cyclogram (null when the study did not run it) and our recommended cyclogram.
+
+    Empty when a (rate, Δm, Δctr) has several cases (other keys vary too, e.g. a sweep of the dipole
+    limit): which of them stands for "ours" would be arbitrary.
+    """
+    keys = [(e["omega0_deg_s"], e["dt_measure_s"], e["dt_control_s"]) for e in entries]
+    if len(set(keys)) != len(keys):
+        return []
     best = {r["omega0_deg_s"]: r for r in recommended}
     rows = []
     for rate, ((measure, control), (low, high)) in sorted(PAPER_TABLE.items()):
