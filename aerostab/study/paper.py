@@ -104,7 +104,8 @@ DIFFERENCES: dict[str, list[Difference]] = {
             "The paper does not state its dipole limit, gain, compute interval, sample rate or damping "
             "threshold; ours (0.1 A·m² per axis, 2e4 A·m²·s/T, 0.1 s, 20 Hz, 2 °/s) are assumptions, and the "
             "dipole limit sets the time scale (the damping time from a fast tumble scales about as "
-            "J ω0/(m B)). Not calibrated yet.",
+            "J ω0/(m B)). A limit of 0.04–0.05 A·m² puts our times on the paper's ranges at 10, 40 and 90 °/s "
+            "(bdot_calibration).",
         ),
     ],
     "resonance-map": [
