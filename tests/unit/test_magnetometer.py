@@ -146,3 +146,20 @@ def test_validation():
         Magnetometer(bias_T=[0.0, 0.0])
     with pytest.raises(ValueError, match="sample_interval_s"):
         Magnetometer(sample_interval_s=0.0)
+
+
+def test_one_draw_per_cycle_gives_the_stated_noise_and_independent_samples():
+    """The detumbling loop draws a cycle's noise at once, ``normal(fold_in(key, k), (n, 3))``, and reads with
+    :meth:`Magnetometer.measure_drawn`: the readings scatter by σ_B (quantised by 150 nT, which adds
+    q²/12 to the variance) and consecutive samples are uncorrelated; one row gives what ``measure``
+    gives for the same draw."""
+    sensor = Magnetometer()
+    draws = jax.random.normal(jax.random.fold_in(jax.random.key(11), 3), (20000, 3))
+    readings = np.asarray(jax.vmap(lambda nu: sensor.measure_drawn(nu, EARTH_FIELD_B))(draws))
+    error = readings - np.asarray(EARTH_FIELD_B)
+    expected = np.sqrt(SIGMA_T**2 + LSB_T**2 / 12.0)
+    assert np.std(error, axis=0) == pytest.approx(np.full(3, expected), rel=0.03)  # 3 σ of the estimate: 1.5 %
+    assert np.all(np.abs([np.corrcoef(error[:-1, i], error[1:, i])[0, 1] for i in range(3)]) < 0.03)
+    key = jax.random.key(12)
+    one = sensor.measure_drawn(jax.random.normal(key, (3,)), EARTH_FIELD_B)
+    np.testing.assert_array_equal(np.asarray(one), np.asarray(sensor.measure(key, EARTH_FIELD_B)))

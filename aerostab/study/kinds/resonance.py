@@ -173,14 +173,11 @@ def curves_table(label: str, altitudes_km, curves: dict[str, np.ndarray]) -> dic
     )
 
 
-def critical_altitudes(study, altitudes_km, roll_deg_s) -> dict[str, list[float]]:
-    """Where ``roll_deg_s`` meets each critical curve (19)–(21) within ``altitudes_km``."""
+def critical_altitudes(curves: dict[str, np.ndarray], altitudes_km, roll_deg_s) -> dict[str, list[float]]:
+    """Where ``roll_deg_s`` meets each critical curve of ``curves`` (:func:`critical_rate_curves` there)."""
     from aerostab.study.kinds.critical_rates import crossing_altitudes
 
-    return {
-        name: crossing_altitudes(altitudes_km, rates, roll_deg_s)
-        for name, rates in critical_rate_curves(study, altitudes_km).items()
-    }
+    return {name: crossing_altitudes(altitudes_km, rates, roll_deg_s) for name, rates in curves.items()}
 
 
 def _run_case(case) -> dict:
@@ -199,6 +196,7 @@ def _run_case(case) -> dict:
     jumps = amplitude_jumps(frequencies, section.threshold_deg, section.window_orbits * orbit_period_s(study.orbit))
     grid = altitude_grid(float(np.nanmin(altitude)), float(np.nanmax(altitude)), section.altitude_step_km)
     roll = float(study.initial.rates.deg_s.x)
+    curves = critical_rate_curves(study, grid)  # once per case: the crossings and the table share them
     return dict(
         label=case.label,
         roll_rate_deg_s=roll,
@@ -223,8 +221,8 @@ def _run_case(case) -> dict:
             )
             for jump in jumps
         ],
-        critical_altitudes_km=critical_altitudes(study, grid, roll),
-        curves=curves_table(case.label, grid, critical_rate_curves(study, grid)),
+        critical_altitudes_km=critical_altitudes(curves, grid, roll),
+        curves=curves_table(case.label, grid, curves),
         final_altitude_km=trajectory["final_altitude_km"],
         alpha_max_deg=trajectory["alpha_max_deg"],
         failed=trajectory["failed"],

@@ -65,7 +65,8 @@ OUTPUTS_DOC = """\
 #: Realisations integrated together by default (whole vector registers on every device).
 DEFAULT_CHUNK = 256
 
-_CHECKPOINT_FORMAT = "aerostab-resonance-map-checkpoint/1"
+#: Format of the map's checkpoint manifest (bump when the chunk files change).
+CHECKPOINT_FORMAT = "aerostab-resonance-map-checkpoint/1"
 
 
 class ResonanceMapSection(Section):

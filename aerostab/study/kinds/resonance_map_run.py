@@ -24,7 +24,7 @@ from aerostab.study.kinds.resonance import (
     curves_table,
     orbit_period_s,
 )
-from aerostab.study.kinds.resonance_map import _CHECKPOINT_FORMAT, chunk_size
+from aerostab.study.kinds.resonance_map import CHECKPOINT_FORMAT, chunk_size
 from aerostab.study.kinds.values import finite_or_none
 from aerostab.study.schema import grid_values
 
@@ -70,7 +70,7 @@ def _envelopes(case, index: int, context, bar) -> dict[str, np.ndarray]:
     n_windows, window_s = windows_of(study)
     folder = Path(context.checkpoint_dir) / str(index)
     manifest = {
-        "format": _CHECKPOINT_FORMAT,
+        "format": CHECKPOINT_FORMAT,
         "chunk_size": chunk,
         "inputs": dotted_inputs(study.model_dump(mode="json")),
     }
@@ -165,7 +165,7 @@ def run_map_case(case, index: int, context, bar) -> dict:
         exceed_fraction, exceed_ci = _fraction(exceed_window >= 0, valid)
         jumped = jump_km[valid & np.isfinite(jump_km)]
         quantiles = _quantiles(jumped)
-        crossings = critical_altitudes(study, grid, float(roll))
+        crossings = critical_altitudes(curves, grid, float(roll))  # the curves of the band, computed once
         entries.append(
             dict(
                 roll_rate_deg_s=float(roll),
