@@ -53,7 +53,7 @@ from aerostab.detumbling import DetumblingSteps, simulate_detumbling  # noqa: E4
 from aerostab.environment import CircularOrbit, Environment, magnetic_field_from_name  # noqa: E402
 from aerostab.montecarlo.dispersions import realisation_keys  # noqa: E402
 from aerostab.montecarlo.ensemble import lanes_per_chunk, realisation_mesh  # noqa: E402
-from aerostab.study.kinds.magnetic import _SIMULATE_LANES, field_tabulated  # noqa: E402
+from aerostab.study.kinds.magnetic.runner import _SIMULATE_LANES, field_tabulated  # noqa: E402
 
 ORBIT_PERIOD_S = 5400.0
 THRESHOLD_DEG_S = 1.0

@@ -14,7 +14,7 @@ from aerostab.plotting.detumbling import read_detumbling
 from aerostab.results import read_table
 from aerostab.study import load_study
 from aerostab.study.kinds.bdot import damping_table_markdown, recommended_cyclograms
-from aerostab.study.kinds.magnetic import damping_distribution, detumbling_metrics
+from aerostab.study.kinds.magnetic.tables import damping_distribution, detumbling_metrics
 
 STUDIES = Path(__file__).resolve().parents[2] / "studies"
 

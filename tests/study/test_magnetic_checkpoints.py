@@ -18,9 +18,9 @@ from tiny_studies import TINY_BDOT
 from aerostab import cli
 from aerostab.montecarlo import CheckpointMismatchError
 from aerostab.study import StudyError, load_study
-from aerostab.study.kinds import magnetic
 from aerostab.study.kinds.base import RunContext
-from aerostab.study.kinds.magnetic import run_detumbling_cases
+from aerostab.study.kinds.magnetic import runner as magnetic
+from aerostab.study.kinds.magnetic.runner import run_detumbling_cases
 
 #: Two groups (the gain differs): cases a and b share a model (6 lanes: chunks 0-2, 2-4, 4-6; case
 #: b's realisation 0 is lane 3), case c runs alone (3 lanes: chunks 0-2, 2-3). Random tip-off

@@ -13,7 +13,7 @@ import pytest
 
 from aerostab.plotting.detumbling import read_detumbling
 from aerostab.results import read_table, write_table
-from aerostab.study.kinds.magnetic import CaseRun, cases_table, output_indices, time_series_table
+from aerostab.study.kinds.magnetic.tables import CaseRun, cases_table, output_indices, time_series_table
 
 LABELS = [
     "initial.rates.magnitude_deg_s=10, control.bdot.dt_measure_s=0.5, control.bdot.dt_control_s=0.5",

@@ -22,9 +22,9 @@ from aerostab.montecarlo.dispersions import AngleDispersion, NormalRates, TipOff
 from aerostab.montecarlo.ensemble import run_ensemble
 from aerostab.simulate import Integrator
 from aerostab.study import StudyError, load_study
-from aerostab.study.kinds import magnetic
 from aerostab.study.kinds.base import RunContext
-from aerostab.study.kinds.magnetic import run_detumbling_cases
+from aerostab.study.kinds.magnetic import runner as magnetic
+from aerostab.study.kinds.magnetic.runner import run_detumbling_cases
 
 SEED = 3
 N = 6

@@ -20,7 +20,7 @@ from aerostab.detumbling import simulate_detumbling
 from aerostab.environment import CircularOrbit, Environment, magnetic_field_from_name
 from aerostab.environment.field_table import field_table_along_orbit
 from aerostab.environment.orbit import magnetic_field_and_rate_components_N
-from aerostab.study.kinds.magnetic import field_tabulated
+from aerostab.study.kinds.magnetic.runner import field_tabulated
 
 ORBIT = CircularOrbit(400e3, math.radians(51.6), 0.0)
 ENVIRONMENT = Environment(ORBIT, magnetic_field=magnetic_field_from_name("igrf", 2026.0))

@@ -23,13 +23,8 @@ import numpy as np
 
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.kinds.bdot_paper import paper_comparison, paper_comparison_markdown
-from aerostab.study.kinds.magnetic_sections import (
-    COMMON_SECTIONS,
-    SECTIONS,
-    DetumblingSection,
-    detumbling_size,
-    kind_issues,
-)
+from aerostab.study.kinds.magnetic.checks import detumbling_size, kind_issues
+from aerostab.study.kinds.magnetic.sections import COMMON_SECTIONS, SECTIONS, DetumblingSection
 from aerostab.study.kinds.values import nan_if_none
 
 OUTPUTS_DOC = """\
@@ -199,7 +194,8 @@ class BdotKind(StudyKind):
         return detumbling_size(cases)
 
     def run(self, cases, context: RunContext) -> KindOutputs:
-        from aerostab.study.kinds.magnetic import case_entry, detumbling_outputs, run_detumbling_cases
+        from aerostab.study.kinds.magnetic.runner import run_detumbling_cases
+        from aerostab.study.kinds.magnetic.tables import case_entry, detumbling_outputs
 
         runs = run_detumbling_cases(cases, context, self.name)
         entries = [case_entry(run) for run in runs]

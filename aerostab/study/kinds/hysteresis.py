@@ -19,13 +19,8 @@ import numpy as np
 
 from aerostab.study.errors import format_value
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
-from aerostab.study.kinds.magnetic_sections import (
-    COMMON_SECTIONS,
-    SECTIONS,
-    HysteresisDetumblingSection,
-    detumbling_size,
-    kind_issues,
-)
+from aerostab.study.kinds.magnetic.checks import detumbling_size, kind_issues
+from aerostab.study.kinds.magnetic.sections import COMMON_SECTIONS, SECTIONS, HysteresisDetumblingSection
 from aerostab.study.kinds.values import finite_or_none, nan_if_none
 
 OUTPUTS_DOC = """\
@@ -102,7 +97,8 @@ class HysteresisKind(StudyKind):
         return detumbling_size(cases)
 
     def run(self, cases, context: RunContext) -> KindOutputs:
-        from aerostab.study.kinds.magnetic import case_entry, detumbling_outputs, run_detumbling_cases
+        from aerostab.study.kinds.magnetic.runner import run_detumbling_cases
+        from aerostab.study.kinds.magnetic.tables import case_entry, detumbling_outputs
 
         runs = run_detumbling_cases(cases, context, self.name)
         entries = []

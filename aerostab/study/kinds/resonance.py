@@ -30,7 +30,7 @@ from tqdm import tqdm
 
 from aerostab.study.errors import format_value
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
-from aerostab.study.kinds.magnetic_sections import RodsSection
+from aerostab.study.kinds.magnetic.sections import RodsSection
 from aerostab.study.kinds.trajectory import KEPT_STEP_BYTES, MOTION_SAMPLE_BYTES, segment_length_s
 from aerostab.study.kinds.values import finite_or_none, nan_if_none
 from aerostab.study.limits import SizeEstimate
