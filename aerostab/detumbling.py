@@ -12,13 +12,18 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from aerostab import components
 from aerostab.checks import concrete_or_none
 from aerostab.control.bdot import BdotController, Cyclogram
-from aerostab.control.defaults import DEFAULT_DETUMBLING_MAX_STEP_S
 from aerostab.control.magnetometer import Magnetometer
+from aerostab.detumbling_steps import (  # noqa: F401 - DetumblingSteps is re-exported with the loop
+    FIELD_EXPANSION_INTERVAL_S,
+    CycleStepTable,
+    DetumblingSteps,
+    cycle_step_table,
+    cyclogram_lengths_s,
+)
 from aerostab.dynamics import (
     AttitudeModel,
     environment_at_components,
@@ -30,72 +35,6 @@ from aerostab.environment.orbit import Environment, FieldTaylorExpansion, field_
 from aerostab.rotations import safe_arccos
 from aerostab.simulate import RK4_TABLEAU, rk_step
 from aerostab.torques.magnetic import CoilTorque
-
-
-class DetumblingSteps(eqx.Module):
-    """RK4 steps of each phase of a control cycle (static: they fix the scan lengths).
-
-    The step of a phase is its length divided by its count, so the interval lengths stay
-    differentiable leaves; a count of ``None`` is resolved from the concrete interval length as
-    ``ceil(Δ/max_step_s)`` (give the counts explicitly when the intervals are traced, e.g. under
-    ``grad`` with respect to them).
-
-    Attributes:
-        measure: RK4 steps per magnetometer sample interval (the steps are aligned with the
-            samples, which are taken at step starts); default 1.
-        compute, control, delay: RK4 steps over Δc, Δctr, Δd, or ``None`` (from ``max_step_s``).
-        max_step_s: the longest step [s] when a count is ``None``.
-
-    The defaults (one step per 0.01 s sample interval, at most 0.05 s elsewhere: e.g. (1, 1, 6, 5)
-    for Δm = 0.1 s, Δc = 0.05 s, Δctr = 0.3 s, Δd = 0.25 s) come from the step-size study quoted
-    in :func:`simulate_detumbling`.
-    """
-
-    measure: int = eqx.field(static=True, default=1)
-    compute: int | None = eqx.field(static=True, default=None)
-    control: int | None = eqx.field(static=True, default=None)
-    delay: int | None = eqx.field(static=True, default=None)
-    max_step_s: float = eqx.field(static=True, default=DEFAULT_DETUMBLING_MAX_STEP_S)
-
-    def __check_init__(self):
-        for name in ("measure", "compute", "control", "delay"):
-            value = getattr(self, name)
-            if value is None and name != "measure":
-                continue
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-                raise ValueError(f"DetumblingSteps.{name} must be a positive integer (RK4 steps), got {value!r}")
-        if not (isinstance(self.max_step_s, int | float) and math.isfinite(self.max_step_s) and self.max_step_s > 0):
-            raise ValueError(f"DetumblingSteps.max_step_s must be a positive number [s], got {self.max_step_s!r}")
-
-    def counts(self, cyclogram) -> tuple[int, int, int, int]:
-        """``(measure, compute, control, delay)`` step counts for ``cyclogram`` (Nones resolved from
-        its concrete interval lengths, or its ``nominal_lengths_s`` when they are traced)."""
-        lengths = _cyclogram_lengths_s(cyclogram)
-        resolved = [int(self.measure)]
-        for index, name in ((1, "compute"), (2, "control"), (3, "delay")):
-            value = getattr(self, name)
-            if value is None:
-                if lengths is None:
-                    raise ValueError(
-                        f"DetumblingSteps.{name} is None but the cyclogram's interval lengths are traced and "
-                        f"were not concrete at its construction: give the number of RK4 steps explicitly, "
-                        f"e.g. DetumblingSteps({name}=8)"
-                    )
-                value = max(1, math.ceil(lengths[index] / self.max_step_s - 1e-9))
-            resolved.append(int(value))
-        return tuple(resolved)
-
-
-def _cyclogram_lengths_s(cyclogram):
-    """``(Δm, Δc, Δctr, Δd)`` [s] as floats: the concrete leaves, else the nominal values recorded at
-    construction (:attr:`aerostab.control.Cyclogram.nominal_lengths_s`), else ``None``."""
-    leaves = [
-        concrete_or_none(x)
-        for x in (cyclogram.dt_measure_s, cyclogram.dt_compute_s, cyclogram.dt_control_s, cyclogram.dt_delay_s)
-    ]
-    if all(x is not None for x in leaves):
-        return tuple(float(x) for x in leaves)
-    return cyclogram.nominal_lengths_s
 
 
 class DetumblingResult(eqx.Module):
@@ -127,26 +66,6 @@ class DetumblingResult(eqx.Module):
     final_state: jnp.ndarray
     failed: jnp.ndarray
     states: jnp.ndarray | None = None
-
-
-#: Longest time [s] over which :func:`simulate_detumbling` uses one Taylor expansion of the field
-#: (renewed at every cycle start and, within longer cycles, after this much nominal time).
-FIELD_EXPANSION_INTERVAL_S = 1.0
-
-
-def _nominal_step_starts(lengths, n_samples, counts):
-    """Start times within the cycle [s] of the RK4 steps of :func:`simulate_detumbling` (floats)."""
-    dt_measure, dt_compute, dt_control, dt_delay = lengths
-    measure_sub, compute_sub, control_sub, delay_sub = counts
-    spacing = dt_measure / (n_samples - 1)
-    starts = [spacing * (i + j / measure_sub) for i in range(n_samples - 1) for j in range(measure_sub)]
-    for offset, length, count in (
-        (dt_measure, dt_compute, compute_sub),
-        (dt_measure + dt_compute, dt_control, control_sub),
-        (dt_measure + dt_compute + dt_control, dt_delay, delay_sub),
-    ):
-        starts.extend(offset + length * j / count for j in range(count))
-    return np.asarray(starts)
 
 
 def _rk4_step(model, t_start, t_end, y, k1=None):
@@ -270,6 +189,40 @@ def simulate_detumbling(
     Returns:
         :class:`DetumblingResult`.
     """
+    horizon, record_every, n_cycles, magnetometer = _checked_inputs(
+        model, horizon_s, cyclogram, magnetometer, controller, key, record_every_cycles, n_cycles
+    )
+    counts = steps.counts(cyclogram)
+    active = controller is not None
+    # a group of record_every cycles is one scan over its steps (a flat loop nests fewer scans:
+    # reverse-mode tracing grows quickly with the nesting depth)
+    table = cycle_step_table(cyclogram, counts, record_every, cyclogram.derivative_weights() if active else None)
+    field = model.environment.magnetic_field
+    loop = _ClosedLoop(
+        model=model,
+        cyclogram=cyclogram,
+        magnetometer=magnetometer,
+        controller=controller,
+        key=key,
+        t_stop=jnp.minimum(horizon, n_cycles * cyclogram.period_s),
+        record_every=record_every,
+        # a tabulated field (FieldTable) is already cheap at every stage: it needs no expansion
+        expand_field=field is not None and not field_per_stage and not isinstance(field, FieldTable),
+    )
+    y0 = components.split(jnp.asarray(y0, dtype=float))
+    zero = jnp.where(jnp.isnan(y0[0]), 0.0, 0.0)  # batched like the state (see simulate)
+    (y_final, _), (record_starts, record_ys, record_dipoles) = jax.lax.scan(
+        lambda carry, group_index: loop.group(carry, group_index, table),
+        (y0, jnp.zeros(3) + zero),
+        jnp.arange(math.ceil(n_cycles / record_every)),
+    )
+    return _result(model, loop, components.stack(y_final), record_starts, record_ys, record_dipoles, record_states)
+
+
+def _checked_inputs(model, horizon_s, cyclogram, magnetometer, controller, key, record_every_cycles, n_cycles):
+    """``(horizon [s], record_every, n_cycles, magnetometer)`` of :func:`simulate_detumbling`, checked
+    (ValueError naming the argument), ``n_cycles`` resolved from the period when ``None``, the
+    magnetometer the default one when ``None`` and ideal without a noise key."""
     horizon = float(horizon_s)
     if not (math.isfinite(horizon) and horizon > 0.0):
         raise ValueError(f"simulate_detumbling: horizon_s must be a positive number, got {horizon_s!r}")
@@ -297,7 +250,7 @@ def simulate_detumbling(
             f"than the magnetometer's sample interval {magnetometer.sample_interval_s} s"
         )
     if n_cycles is None:
-        lengths = _cyclogram_lengths_s(cyclogram)
+        lengths = cyclogram_lengths_s(cyclogram)
         if lengths is None:
             raise ValueError(
                 "simulate_detumbling: the cyclogram's intervals are traced (e.g. under grad) and were not concrete "
@@ -307,162 +260,114 @@ def simulate_detumbling(
     n_cycles = int(n_cycles)
     if n_cycles < 1:
         raise ValueError(f"simulate_detumbling: n_cycles must be positive, got {n_cycles}")
-    measure_sub, compute_sub, control_sub, delay_sub = steps.counts(cyclogram)
-    n_groups = math.ceil(n_cycles / record_every)
+    return horizon, record_every, n_cycles, magnetometer
 
-    dt_measure, dt_compute = cyclogram.dt_measure_s, cyclogram.dt_compute_s
-    dt_control, dt_delay = cyclogram.dt_control_s, cyclogram.dt_delay_s
-    period = cyclogram.period_s
-    t_stop = jnp.minimum(horizon, n_cycles * period)
-    sample_spacing = dt_measure / (n_samples - 1)
-    active = controller is not None
-    weights = cyclogram.derivative_weights() if active else None
 
-    def clipped(t):
-        return jnp.minimum(t, t_stop)
+class _ClosedLoop(eqx.Module):
+    """What every step of :func:`simulate_detumbling`'s scan needs besides its row of the step table.
 
-    # One table of RK4 steps per cycle (static flags, differentiable offsets): start and end within
-    # the cycle, the magnetometer sample taken at the step's start (−1: none) and its LSQ weight,
-    # coils on or off, and whether the step's sample closes the measurement (the dipole is set).
-    starts, ends, sample_index, coils_on = [], [], [], []
-    for i in range(n_samples - 1):
-        fractions = i + np.arange(measure_sub + 1, dtype=float) / measure_sub
-        starts.append(sample_spacing * fractions[:-1])
-        ends.append(sample_spacing * fractions[1:])
-        sample_index.append(np.where(np.arange(measure_sub) == 0, i, -1))
-        coils_on.append(np.zeros(measure_sub))
-    for offset, length, count, on in (
-        (dt_measure, dt_compute, compute_sub, 0.0),
-        (dt_measure + dt_compute, dt_control, control_sub, 1.0),
-        (dt_measure + dt_compute + dt_control, dt_delay, delay_sub, 0.0),
-    ):
-        edges = offset + length * (np.arange(count + 1, dtype=float) / count)
-        starts.append(edges[:-1])
-        ends.append(edges[1:])
-        sample_index.append(np.full(count, -1))
-        coils_on.append(np.full(count, on))
-    sample_index[n_samples - 1][0] = n_samples - 1  # the last sample, at the end of the measurement
-    sample_index = np.concatenate(sample_index)
-    closes_measurement = sample_index == n_samples - 1
-    if active:
-        step_weights = jnp.where(jnp.asarray(sample_index >= 0), weights[np.maximum(sample_index, 0)], 0.0)
-    else:
-        step_weights = jnp.zeros(sample_index.size)
-    # the field's Taylor expansion is renewed at each cycle start and then whenever the nominal
-    # time since the last renewal reaches FIELD_EXPANSION_INTERVAL_S (long cycles)
-    renews_expansion = np.zeros(sample_index.size, dtype=bool)
-    renews_expansion[0] = True
-    nominal = _cyclogram_lengths_s(cyclogram)
-    if nominal is not None:
-        nominal_starts = _nominal_step_starts(nominal, n_samples, (measure_sub, compute_sub, control_sub, delay_sub))
-        last = 0.0
-        for k, offset in enumerate(nominal_starts):
-            if offset - last >= FIELD_EXPANSION_INTERVAL_S * (1.0 - 1e-9):
-                renews_expansion[k], last = True, offset
-    # a group of record_every cycles is one scan over its steps (a flat loop nests fewer scans:
-    # reverse-mode tracing grows quickly with the nesting depth)
-    steps_per_cycle = sample_index.size
-    cycle_in_group = np.repeat(np.arange(record_every), steps_per_cycle)
-    step_table = (
-        jnp.tile(jnp.concatenate(starts), record_every),
-        jnp.tile(jnp.concatenate(ends), record_every),
-        jnp.asarray(np.tile(sample_index, record_every)),
-        jnp.tile(step_weights, record_every),
-        jnp.asarray(np.tile(np.concatenate(coils_on), record_every)),
-        jnp.asarray(np.tile(closes_measurement, record_every)),
-        jnp.asarray(np.tile(np.arange(steps_per_cycle) == 0, record_every)),  # a cycle starts
-        jnp.asarray(cycle_in_group),
-        jnp.asarray(np.tile(closes_measurement, record_every) & (cycle_in_group == 0)),  # the recorded dipole
-        jnp.asarray(np.tile(renews_expansion, record_every)),
-    )
+    ``t_stop`` clips every time (cycles past it are empty); ``expand_field``: the field is used
+    through its Taylor expansion in time, renewed where the table says.
+    """
 
-    environment = model.environment
-    # a tabulated field (FieldTable) is already cheap at every stage: it needs no expansion
-    expand_field = (
-        environment.magnetic_field is not None
-        and not field_per_stage
-        and not isinstance(environment.magnetic_field, FieldTable)
-    )
+    model: AttitudeModel
+    cyclogram: Cyclogram
+    magnetometer: Magnetometer
+    controller: BdotController | None
+    key: jnp.ndarray | None
+    t_stop: jnp.ndarray
+    record_every: int = eqx.field(static=True)
+    expand_field: bool = eqx.field(static=True)
 
-    def expansion_at(t, y):
+    def clipped(self, t):
+        return jnp.minimum(t, self.t_stop)
+
+    def expansion_at(self, t, y):
         """Coefficients (t0, b0, b1, b2) of the field's Taylor expansion along the orbit about t."""
+        environment = self.model.environment
         altitude = y[7] if environment.orbit.decay else environment.orbit.altitude_m
         expansion = field_taylor_expansion(environment, t, altitude, y[8])
         return expansion.t0_s, expansion.b0_N, expansion.b1_N, expansion.b2_N
 
-    def with_expansion(coefficients) -> AttitudeModel:
-        field = FieldTaylorExpansion(
-            *coefficients,
-            environment.magnetic_field.gmst_at_epoch_rad,
-            environment.magnetic_field.earth_rotation_rate_rad_s,
-            environment.magnetic_field.epoch_year,
+    def with_expansion(self, coefficients) -> AttitudeModel:
+        """The model with its field replaced by the expansion of ``coefficients``."""
+        environment = self.model.environment
+        field = environment.magnetic_field
+        expanded = FieldTaylorExpansion(
+            *coefficients, field.gmst_at_epoch_rad, field.earth_rotation_rate_rad_s, field.epoch_year
         )
-        held = Environment(environment.orbit, environment.atmosphere, field)
-        return AttitudeModel(model.spacecraft, held, model.torques)
+        held = Environment(environment.orbit, environment.atmosphere, expanded)
+        return AttitudeModel(self.model.spacecraft, held, self.model.torques)
 
-    def group(carry, group_index):
+    def step(self, carry, row: CycleStepTable, group_index):
+        """One RK4 step of the table (with the sample, the B-dot law and the coils it calls for)."""
+        y, derivative, dipole, recorded_dipole, expansion, draws = carry
+        cyclogram, magnetometer, key = self.cyclogram, self.magnetometer, self.key
+        cycle_index = group_index * self.record_every + row.cycle_in_group
+        cycle_start = cycle_index * cyclogram.period_s
+        t = self.clipped(cycle_start + row.start_s)
+        phase_model = self.model
+        if self.expand_field:
+            # the coefficients are constants for autodiff: the expansion of B along the orbit
+            # hardly depends on its expansion point (by O(τ³)), and d/dt reaches B through τ
+            held = jax.lax.stop_gradient((t, y))
+            expansion = jax.lax.cond(
+                row.renews_expansion, lambda _: self.expansion_at(*held), lambda _: expansion, None
+            )
+            phase_model = self.with_expansion(expansion)
+        if self.controller is not None:
+            # the sample's field is the one k1 evaluates (XLA computes it once); a cond on the
+            # step's (unbatched) flag keeps the sensor model off the steps without a sample
+            field_B = environment_at_components(phase_model, y, None, t)[1].field_B
+            derivative = jnp.where(row.starts_cycle, 0.0, derivative)
+            if key is not None:
+                # the cycle's noise in one draw (one counter-mode call, not one per sample)
+                draws = jax.lax.cond(
+                    row.starts_cycle,
+                    lambda _: jax.random.normal(jax.random.fold_in(key, cycle_index), (cyclogram.n_samples, 3)),
+                    lambda _: draws,
+                    None,
+                )
+
+            def read(derivative):
+                tau = cyclogram.dt_measure_s / (cyclogram.n_samples - 1) * row.sample_index
+                residual = magnetometer.coil_field_residual(tau + cyclogram.dt_delay_s, dipole)
+                reading = magnetometer.measure_drawn(
+                    None if key is None else draws[row.sample_index], field_B, residual
+                )
+                return derivative + row.sample_weight * reading
+
+            derivative = jax.lax.cond(row.sample_index >= 0, read, lambda derivative: derivative, derivative)
+            dipole = jax.lax.cond(
+                row.closes_measurement, lambda d: self.controller.dipole_A_m2(d), lambda _: dipole, derivative
+            )
+            recorded_dipole = jnp.where(row.records_dipole, dipole, recorded_dipole)
+            step_model = _with_coils(phase_model, row.coils_on * dipole)
+        else:
+            step_model = phase_model
+        y = _rk4_step(step_model, t, self.clipped(cycle_start + row.end_s), y)
+        return (y, derivative, dipole, recorded_dipole, expansion, draws), None
+
+    def group(self, carry, group_index, table: CycleStepTable):
+        """The ``record_every`` cycles of group ``group_index``: the state at its start is its record."""
         y_start, previous_dipole = carry
         zero = jnp.where(jnp.isnan(y_start[0]), 0.0, 0.0)  # batched like the state (see simulate)
-
-        def step(carry, inputs):
-            y, derivative, dipole, recorded_dipole, expansion, draws = carry
-            step_start, step_end, index, weight, on, closes, starts_cycle, cycle_offset, records, renews = inputs
-            cycle_index = group_index * record_every + cycle_offset
-            cycle_start = cycle_index * period
-            t = clipped(cycle_start + step_start)
-            phase_model = model
-            if expand_field:
-                # the coefficients are constants for autodiff: the expansion of B along the orbit
-                # hardly depends on its expansion point (by O(τ³)), and d/dt reaches B through τ
-                held = jax.lax.stop_gradient((t, y))
-                expansion = jax.lax.cond(renews, lambda _: expansion_at(*held), lambda _: expansion, None)
-                phase_model = with_expansion(expansion)
-            if active:
-                # the sample's field is the one k1 evaluates (XLA computes it once); a cond on the
-                # step's (unbatched) flag keeps the sensor model off the steps without a sample
-                field_B = environment_at_components(phase_model, y, None, t)[1].field_B
-                derivative = jnp.where(starts_cycle, 0.0, derivative)
-
-                if key is not None:
-                    # the cycle's noise in one draw (one counter-mode call, not one per sample)
-                    draws = jax.lax.cond(
-                        starts_cycle,
-                        lambda _: jax.random.normal(jax.random.fold_in(key, cycle_index), (n_samples, 3)),
-                        lambda _: draws,
-                        None,
-                    )
-
-                def read(derivative):
-                    tau = sample_spacing * index
-                    residual = magnetometer.coil_field_residual(tau + dt_delay, dipole)
-                    reading = magnetometer.measure_drawn(None if key is None else draws[index], field_B, residual)
-                    return derivative + weight * reading
-
-                derivative = jax.lax.cond(index >= 0, read, lambda derivative: derivative, derivative)
-                dipole = jax.lax.cond(closes, lambda d: controller.dipole_A_m2(d), lambda _: dipole, derivative)
-                recorded_dipole = jnp.where(records, dipole, recorded_dipole)
-                step_model = _with_coils(phase_model, on * dipole)
-            else:
-                step_model = phase_model
-            y = _rk4_step(step_model, t, clipped(cycle_start + step_end), y)
-            return (y, derivative, dipole, recorded_dipole, expansion, draws), None
-
         empty = jnp.zeros(3) + zero
-        no_expansion = (zero, empty, empty, empty) if expand_field else None
-        no_draws = jnp.zeros((n_samples, 3)) + zero if active and key is not None else None
+        no_expansion = (zero, empty, empty, empty) if self.expand_field else None
+        sampled_noise = self.controller is not None and self.key is not None
+        no_draws = jnp.zeros((self.cyclogram.n_samples, 3)) + zero if sampled_noise else None
         (y_end, _, dipole, recorded_dipole, _, _), _ = jax.lax.scan(
-            step, (y_start, empty, previous_dipole, empty, no_expansion, no_draws), step_table
+            lambda carry, row: self.step(carry, row, group_index),
+            (y_start, empty, previous_dipole, empty, no_expansion, no_draws),
+            table,
         )
-        return (y_end, dipole), (group_index * record_every * period, y_start, recorded_dipole)
+        return (y_end, dipole), (group_index * self.record_every * self.cyclogram.period_s, y_start, recorded_dipole)
 
-    y0 = components.split(jnp.asarray(y0, dtype=float))
-    zero = jnp.where(jnp.isnan(y0[0]), 0.0, 0.0)
-    (y_final, _), (record_starts, record_ys, record_dipoles) = jax.lax.scan(
-        group, (y0, jnp.zeros(3) + zero), jnp.arange(n_groups)
-    )
-    y_final = components.stack(y_final)
+
+def _result(model, loop: _ClosedLoop, y_final, record_starts, record_ys, record_dipoles, record_states: bool):
+    """The :class:`DetumblingResult` of the records at the group starts and the final state."""
     record_states_array = jnp.concatenate([jnp.stack(record_ys, axis=-1), y_final[None]], axis=0)
-    times = jnp.concatenate([clipped(record_starts), t_stop[None]])
+    times = jnp.concatenate([loop.clipped(record_starts), loop.t_stop[None]])
     dipoles = jnp.concatenate([record_dipoles, jnp.zeros((1, 3))], axis=0)
     omega = record_states_array[:, 4:7]
     inertia = components.matrix_rows(model.spacecraft.inertia_kg_m2)
