@@ -444,12 +444,14 @@ def plot_hysteresis(results_dir, file_name: str = "hysteresis.png") -> Path:
             part = series[index]
             many = bool(np.atleast_1d(cases["realisations"])[index] > 1)
             settle = cases["settling_angle_deg"][index]
+            trim = cases["trim_angle_deg"][index] if "trim_angle_deg" in cases else np.nan
             residual = cases["residual_rate_deg_s"][index]
             window = cases["settling_window_s"][index]
             text = label
             if np.isfinite(settle):
                 over = f" over the last {orbits_text(window, period_s)}" if np.isfinite(window) else ""
-                text += f": α ≤ {settle:.1f}°, mean |ω| = {residual:.3g} °/s{over}"
+                trimmed = f"trim α = {trim:.1f}° (median), " if np.isfinite(trim) else ""
+                text += f": {trimmed}α ≤ {settle:.1f}°, mean |ω| = {residual:.3g} °/s{over}"
             _draw_rate(rate_axis, part, label, color, many, text)
             handles.append(Line2D([], [], color=color, lw=1.6, label=text))
             alpha = part["alpha_q50_deg"] if many else part["alpha_deg"]
@@ -460,8 +462,8 @@ def plot_hysteresis(results_dir, file_name: str = "hysteresis.png") -> Path:
             alpha_axis.fill_between(t, low, high, color=color, alpha=0.14, lw=0)
             alpha_axis.plot(t, high, color=color, lw=1.3)
             alpha_axis.plot(t, low, color=color, lw=0.7)
-            if np.isfinite(settle):
-                alpha_axis.axhline(settle, color=color, lw=0.9, ls=":")
+            if np.isfinite(trim):
+                alpha_axis.axhline(trim, color=color, lw=0.9, ls=":")
             if np.isfinite(window) and t.size:
                 end = float(t[-1])
                 for axis in (rate_axis, alpha_axis):

@@ -29,6 +29,27 @@ def _satellite(summary: dict, label: str) -> dict:
     return next(s for s in summary["satellites"] if s["label"] == label)
 
 
+def _damping_quantiles(summary: dict, omega0_deg_s: float, measure_s: float, control_s: float) -> dict:
+    """Median and 5–95 % damping time [s] of the case at that initial rate and cyclogram."""
+    case = next(
+        c
+        for c in summary["cases"]
+        if c["omega0_deg_s"] == omega0_deg_s and (c["dt_measure_s"], c["dt_control_s"]) == (measure_s, control_s)
+    )
+    quantiles = case["damping_time_s_quantiles"]
+    return {"median": case["damping_time_s"], "q05": quantiles["0.05"], "q95": quantiles["0.95"]}
+
+
+#: Why our B-dot damping times are on another scale than the paper's.
+_TIME_SCALE_REASON = (
+    "The paper does not state its dipole limit, gain, compute interval, sample rate or damping "
+    "threshold; ours (0.1 A·m² per axis, 2e4 A·m²·s/T, 0.1 s, 20 Hz, 2 °/s) are assumptions, and the "
+    "dipole limit sets the time scale (the damping time from a fast tumble scales about as "
+    "J ω0/(m B)). A limit of 0.04–0.05 A·m² puts our times on the paper's ranges at 10, 40 and 90 °/s "
+    "(bdot_calibration)."
+)
+
+
 def _altitude_lost_ratio(summary: dict, first: str, second: str) -> float:
     start = summary["altitude0_km"]
     lost = [start - _satellite(summary, label)["altitude_after_days"] for label in (first, second)]
@@ -92,20 +113,49 @@ DIFFERENCES: dict[str, list[Difference]] = {
         Difference(
             "B-dot damping time at 90 °/s with the paper's (Δm, Δctr) = (1.5 s, 1 s) [s]",
             "23000–47000",
-            lambda s: next(
-                {
-                    "median": c["damping_time_s"],
-                    "q05": c["damping_time_s_quantiles"]["0.05"],
-                    "q95": c["damping_time_s_quantiles"]["0.95"],
-                }
-                for c in s["cases"]
-                if c["omega0_deg_s"] == 90 and (c["dt_measure_s"], c["dt_control_s"]) == (1.5, 1.0)
-            ),
-            "The paper does not state its dipole limit, gain, compute interval, sample rate or damping "
-            "threshold; ours (0.1 A·m² per axis, 2e4 A·m²·s/T, 0.1 s, 20 Hz, 2 °/s) are assumptions, and the "
-            "dipole limit sets the time scale (the damping time from a fast tumble scales about as "
-            "J ω0/(m B)). A limit of 0.04–0.05 A·m² puts our times on the paper's ranges at 10, 40 and 90 °/s "
-            "(bdot_calibration).",
+            lambda s: _damping_quantiles(s, 90.0, 1.5, 1.0),
+            _TIME_SCALE_REASON,
+        ),
+    ],
+    "bdot-10-and-90": [
+        Difference(
+            "B-dot damping time from 90 °/s with the flight cyclogram (Δm, Δctr) = (1.5 s, 1 s) [s] (Fig. 12)",
+            "23000–47000",
+            lambda s: _damping_quantiles(s, 90.0, 1.5, 1.0),
+            _TIME_SCALE_REASON,
+        ),
+    ],
+    "bdot-damping-table": [
+        Difference(
+            "recommended cyclogram (Δm, Δctr) [s] at 10, 40 and 90 °/s",
+            {"10": [3.0, 4.0], "40": [2.0, 3.0], "90": [1.5, 1.0]},
+            lambda s: {
+                f"{r['omega0_deg_s']:g}": [r["dt_measure_s"], r["dt_control_s"]]
+                for r in s["recommended"]
+                if r["omega0_deg_s"] in (10.0, 40.0, 90.0)
+            },
+            "Ours is the cell with the shortest median damping time over 30 tip-off directions (with noise) "
+            "that never spins up, on a grid of 17 cyclograms that holds the paper's five; the paper does not "
+            "say how it ranked its candidates or over how many runs. Cells within their 5–95 % ranges of each "
+            "other are not distinguished by 30 realisations (damping_table.md gives the ranges).",
+        ),
+    ],
+    "hysteresis-rods": [
+        Difference(
+            "trim angle with the rods alone from 0.5 °/s [°] (Fig. 13)",
+            "about 8",
+            lambda s: _case(s, "rods alone from 0.5 °/s")["trim_angle_deg"],
+            "Read as the median α over the last orbit (12 orbits after the start): the level about which α "
+            "swings, not its peaks (settling_angle_deg is the largest α there). The rods, their loop and the "
+            "starting attitude are ours (the study file); the paper gives only the figure.",
+        ),
+        Difference(
+            "residual rate with the rods alone [°/s] (Fig. 13)",
+            "about 0.2",
+            lambda s: _case(s, "rods alone from 0.5 °/s")["residual_rate_deg_s"],
+            "Ours is the mean inertial |ω| over the last orbit, close to the orbital rate (0.065 °/s) that a "
+            "satellite following the flow keeps. How the paper reads its 0.2 °/s (which frame, which part of "
+            "the run) is not stated: unexplained.",
         ),
     ],
     "resonance-map": [

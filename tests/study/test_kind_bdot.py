@@ -96,8 +96,11 @@ def test_tables_samples_and_figures(run):
         "final_rate_deg_s",
         "spun_up",
         "recommended",
+        "paper_damping_min_s",
+        "paper_damping_max_s",
         "label",
     ]
+    assert np.all(np.isnan(table["paper_damping_min_s"]))  # 20 and 40 °/s at (0.2 s, 0.25 s): not the paper's
     assert sorted(zip(table["omega0_deg_s"], table["dt_control_s"], strict=True)) == [(20.0, 0.25), (40.0, 0.25)]
     markdown = (run.out_dir / "damping_table.md").read_text()
     assert "| ω0 [°/s] | Δm = 0.2 s, Δctr = 0.25 s | recommended (Δm, Δctr) |" in markdown
@@ -240,12 +243,16 @@ def test_epoch_forms_and_rods_in_a_trajectory_study(base_study):
 
 def test_study_files_validate():
     names = ["bdot_damping_table", "bdot_wrong_cyclogram", "bdot_10_and_90", "bdot_monte_carlo", "hysteresis_rods"]
+    names += ["bdot_paper_table", "bdot_calibration", "bdot_gain_calibration"]
     for name in names:
         study = load_study(STUDIES / f"{name}.yaml")
         assert study.kind.name in ("bdot", "hysteresis")
     table = load_study(STUDIES / "bdot_damping_table.yaml")
     rates = sorted({case.study.initial.rates.magnitude_deg_s for case in table.cases})
-    assert rates == [10, 20, 30, 40, 50, 60, 70, 80, 90] and len(table.cases) == 9 * 12
+    assert rates == [10, 40, 90] and len(table.cases) == 3 * 17
+    grid = {(c.study.control.bdot.dt_measure_s, c.study.control.bdot.dt_control_s) for c in table.cases}
+    assert {(1.5, 1.0), (2.0, 1.5), (2.0, 2.0), (2.0, 3.0), (3.0, 4.0)} <= grid  # the paper's cyclograms
+    assert all(c.study.montecarlo.realisations >= 30 and c.study.simulation.horizon_s >= 50000 for c in table.cases)
     wrong = load_study(STUDIES / "bdot_wrong_cyclogram.yaml")
     cyclograms = {
         (c.study.initial.rates.magnitude_deg_s, c.study.control.bdot.dt_measure_s, c.study.control.bdot.dt_control_s)
@@ -321,3 +328,48 @@ def test_recommendation_is_the_fastest_without_spin_up():
     markdown = damping_table_markdown(entries, recommended, 2.0, "5400 s")
     assert "| 10 | 900 | **600** | spin-up | 1 s, 5 s |" in markdown
     assert "| 50 | — | spin-up |  | none |" in markdown
+
+
+def test_a_grid_with_many_more_cyclograms_than_rates_puts_the_cyclograms_down():
+    entries = [
+        _entry("a", 10.0, 0.5, 0.5, 900.0),
+        _entry("b", 10.0, 1.5, 1.0, 700.0),
+        _entry("c", 10.0, 3.0, 4.0, 800.0),
+        _entry("c2", 10.0, 2.0, 2.0, 750.0),
+        _entry("c3", 10.0, 2.0, 3.0, 760.0),
+        _entry("d", 90.0, 0.5, 0.5, None),
+        _entry("e", 90.0, 1.5, 1.0, 20000.0),
+        _entry("f", 90.0, 3.0, 4.0, None, spun_up=True),
+        _entry("f2", 90.0, 2.0, 2.0, None, spun_up=True),
+    ]
+    markdown = damping_table_markdown(entries, recommended_cyclograms(entries), 2.0, "50000 s")
+    assert "| Δm [s] | Δctr [s] | ω0 = 10 °/s | ω0 = 90 °/s |" in markdown
+    assert "| 0.5 | 0.5 | 900 | — |" in markdown
+    assert "| 1.5 | 1 | **700** | **20000** |" in markdown
+    assert "| 3 | 4 | 800 | spin-up |" in markdown
+    assert "| 2 | 2 | 750 | spin-up |" in markdown and "| 2 | 3 | 760 |  |" in markdown  # no (90, 2, 3) case
+    assert "| recommended |  | (1.5 s, 1 s) | (1.5 s, 1 s) |" in markdown
+
+
+def test_a_sweep_of_the_dipole_limit_gets_the_calibration_figure(tmp_path, run):
+    """Two dipole limits at one rate and cyclogram: the limit is a column (I_max · A), the figure is drawn; the
+    module run (one limit per rate) has none."""
+    study = copy.deepcopy(STUDY)
+    study["sweep"] = {"control.bdot.max_current_A": [0.1, 0.2]}
+    study["montecarlo"] = {"realisations": 2, "seed": 7, "chunk_size": 2}
+    study["simulation"]["horizon_s"] = 20.0
+    result = aerostab.run_study(study, out=tmp_path / "out")
+    cases = read_table(tmp_path / "out" / "detumbling_cases.csv", text_columns=("label",))
+    np.testing.assert_allclose(cases["dipole_limit_A_m2"], [0.1 * 0.5, 0.2 * 0.5], rtol=1e-12)  # 0.5 m² coils
+    assert [c["dipole_limit_A_m2"] for c in result.summary["cases"]] == pytest.approx([0.05, 0.1])
+    assert (tmp_path / "out" / "damping_calibration.png").exists()
+    assert not (run.out_dir / "damping_calibration.png").exists()
+
+
+def test_the_paper_s_range_only_at_its_own_cyclogram():
+    from aerostab.study.kinds.bdot_paper import paper_range_s
+
+    assert paper_range_s(dict(omega0_deg_s=90.0, dt_measure_s=1.5, dt_control_s=1.0)) == (23000.0, 47000.0)
+    assert np.isnan(paper_range_s(dict(omega0_deg_s=90.0, dt_measure_s=3.0, dt_control_s=4.0))).all()
+    assert np.isnan(paper_range_s(dict(omega0_deg_s=15.0, dt_measure_s=3.0, dt_control_s=4.0))).all()
+    assert np.isnan(paper_range_s(dict(omega0_deg_s=None, dt_measure_s=3.0, dt_control_s=4.0))).all()

@@ -54,9 +54,8 @@ def test_summary_keys_and_settling(run):
     ]
     alone, bdot = summary["cases"]
     for case in summary["cases"]:
-        assert {"damping_time_s", "final_rate_deg_s", "spun_up", "settling_angle_deg", "residual_rate_deg_s"} <= set(
-            case
-        )
+        assert {"damping_time_s", "final_rate_deg_s", "spun_up", "trim_angle_deg", "settling_angle_deg"} <= set(case)
+        assert "residual_rate_deg_s" in case
         assert case["rods"] is True and case["failed"] == 0 and case["settling_window_s"] == 50.0
         expected = math.degrees(math.sqrt(MU / (RE + 400e3) ** 3))
         assert case["orbital_rate_deg_s"] == pytest.approx(expected, rel=1e-12)
@@ -71,6 +70,8 @@ def test_summary_keys_and_settling(run):
     window = t >= 600.0 - 50.0
     assert alone["settling_angle_deg"] == pytest.approx(np.max(alpha[window]), rel=1e-9)
     assert alone["residual_rate_deg_s"] == pytest.approx(np.mean(rate[window]), rel=1e-9)
+    assert alone["trim_angle_deg"] == pytest.approx(np.median(alpha[window]), rel=1e-9)  # one realisation
+    assert np.min(alpha[window]) <= alone["trim_angle_deg"] <= alone["settling_angle_deg"]
     for axis in "xyz":  # no coils, no dipole
         assert np.all(rods_alone[f"dipole_{axis}_A_m2"] == 0.0)
     window = with_bdot["t_s"] >= 100.0 - 50.0

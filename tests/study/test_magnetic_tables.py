@@ -55,6 +55,7 @@ def _entry(index: int, label: str, n_real: int) -> dict:
         dt_control_s=1.0 + index,
         dt_delay_s=0.25,
         gain=2e4,
+        dipole_limit_A_m2=0.1,
         control="bdot",
         rods=False,
         realisations=n_real,

@@ -22,7 +22,7 @@ distribution of the damping time (Monte Carlo over tip-off directions and sensor
 import numpy as np
 
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
-from aerostab.study.kinds.bdot_paper import paper_comparison, paper_comparison_markdown
+from aerostab.study.kinds.bdot_paper import paper_comparison, paper_comparison_markdown, paper_range_s
 from aerostab.study.kinds.magnetic.checks import detumbling_size, kind_issues
 from aerostab.study.kinds.magnetic.sections import COMMON_SECTIONS, SECTIONS, DetumblingSection
 from aerostab.study.kinds.values import nan_if_none
@@ -45,14 +45,16 @@ OUTPUTS_DOC = """\
   is their median (never-damped counted as +∞), `final_rate_deg_s` the median, `spun_up` true
   if any realisation spun up.
 - `damping_table.csv`: one row per case: `omega0_deg_s, dt_measure_s, dt_control_s,
-  damping_time_s, final_rate_deg_s, spun_up, recommended, label`.
+  damping_time_s, final_rate_deg_s, spun_up, recommended, paper_damping_min_s, paper_damping_max_s,
+  label` (the paper's range where the case runs the paper's recommended cyclogram at a rate of its
+  table, else NaN).
 - `damping_table.md`: the same as a Markdown table, initial rates down, (Δm, Δctr) across
   (one row per case when other keys vary too), the recommended cyclogram per rate in bold; cells
   give the median and, with several realisations, the 5–95 % range; then the paper's table beside
   ours, row by row.
 - `detumbling_cases.csv`: one row per case: `case_index` (its index in the study, 0, 1, …), `label`,
   the case's parameters (`omega0_deg_s, dt_measure_s, dt_compute_s, dt_control_s, dt_delay_s,
-  gain, control, rods, realisations`) and the summary's numbers (quantiles as `damping_q05_s` …
+  gain, dipole_limit_A_m2, control, rods, realisations`) and the summary's numbers (quantiles as `damping_q05_s` …
   `damping_q95_s`).
 - `detumbling.csv`: per case the per-cycle records at `simulation.output_step_s`: `case_index, t_s,
   rate_deg_s, rate_q05_deg_s, rate_q50_deg_s, rate_q95_deg_s, alpha_deg, alpha_q50_deg,
@@ -68,6 +70,9 @@ OUTPUTS_DOC = """\
   per (Δm, Δctr), spin-up and not-damped cases marked.
 - `damping_time_distribution.png` (cases with several realisations): empirical CDF of the
   damping time per case.
+- `damping_calibration.png` (cases of one initial rate and cyclogram that differ in the dipole limit
+  or the gain): the damping time (median, 5–95 %) against that parameter, one line per initial rate
+  and cyclogram, the paper's range shaded where the cyclogram is the paper's.
 """
 
 
@@ -109,6 +114,8 @@ def damping_table(entries: list[dict], recommended: list[dict]) -> dict[str, np.
         final_rate_deg_s=np.array([nan_if_none(e["final_rate_deg_s"]) for e in entries], dtype=float),
         spun_up=np.array([e["spun_up"] for e in entries], dtype=bool),
         recommended=np.array([e["label"] in chosen for e in entries], dtype=bool),
+        paper_damping_min_s=np.array([paper_range_s(e)[0] for e in entries], dtype=float),
+        paper_damping_max_s=np.array([paper_range_s(e)[1] for e in entries], dtype=float),
         label=np.array([e["label"] for e in entries], dtype=object),
     )
 
@@ -133,8 +140,34 @@ def _cell(entry, chosen: set) -> str:
     return f"**{text}**" if entry["label"] in chosen else text
 
 
+def _cyclograms_down(keys, entries, recommended, chosen) -> list[str]:
+    """The pivot with (Δm, Δctr) down and the initial rates across (a grid with over twice as many cyclograms),
+    the recommended cyclogram per rate in the last row."""
+    rates = sorted({key[0] for key in keys})
+    by_key = dict(zip(keys, entries, strict=True))
+    header = ["Δm [s]", "Δctr [s]"] + [f"ω0 = {_number(rate)} °/s" for rate in rates]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for measure, control in sorted({key[1:] for key in keys}):
+        cells = [_number(measure), _number(control)]
+        for rate in rates:
+            entry = by_key.get((rate, measure, control))
+            cells.append(_cell(entry, chosen) if entry is not None else "")
+        lines.append("| " + " | ".join(cells) + " |")
+    best = {r["omega0_deg_s"]: r for r in recommended}
+    cells = ["recommended", ""]
+    for rate in rates:
+        choice = best.get(rate)
+        if choice is None or choice["label"] is None:
+            cells.append("none")
+        else:
+            cells.append(f"({_number(choice['dt_measure_s'])} s, {_number(choice['dt_control_s'])} s)")
+    lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
 def damping_table_markdown(entries: list[dict], recommended: list[dict], threshold_deg_s: float, horizon_s) -> str:
-    """damping_table.md: initial rates down, (Δm, Δctr) across; one row per case when that is not unique."""
+    """damping_table.md: initial rates down, (Δm, Δctr) across (down with over twice as many cyclograms); one row per
+    case when (rate, Δm, Δctr) does not name a case."""
     chosen = {r["label"] for r in recommended if r["label"] is not None}
     lines = [
         f"Damping time [s] of B-dot detumbling: the time after which |ω| stays below {threshold_deg_s:g} °/s "
@@ -144,7 +177,9 @@ def damping_table_markdown(entries: list[dict], recommended: list[dict], thresho
     ]
     keys = [_key(e) for e in entries]
     pivot = all(key[0] is not None for key in keys) and len(set(keys)) == len(keys)
-    if pivot:
+    if pivot and len({key[1:] for key in keys}) > 2 * len({key[0] for key in keys}):
+        lines.extend(_cyclograms_down(keys, entries, recommended, chosen))
+    elif pivot:
         rates = sorted({key[0] for key in keys})
         cyclograms = sorted({key[1:] for key in keys})
         by_key = dict(zip(keys, entries, strict=True))
@@ -211,6 +246,7 @@ class BdotKind(StudyKind):
         return detumbling_outputs(cases, runs, entries, tables, recommended=recommended, paper_comparison=comparison)
 
     def plot(self, results_dir):
+        from aerostab.plotting.bdot_calibration import plot_damping_calibration
         from aerostab.plotting.detumbling import (
             plot_damping_table,
             plot_damping_time_distribution,
@@ -218,7 +254,7 @@ class BdotKind(StudyKind):
         )
 
         paths = [plot_detumbling_rate(results_dir)]
-        for plot in (plot_damping_table, plot_damping_time_distribution):
+        for plot in (plot_damping_table, plot_damping_time_distribution, plot_damping_calibration):
             path = plot(results_dir)
             if path is not None:
                 paths.append(path)

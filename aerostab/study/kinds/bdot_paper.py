@@ -22,6 +22,15 @@ PAPER_TABLE = {
 }
 
 
+def paper_range_s(entry) -> tuple[float, float]:
+    """The paper's (shortest, longest) damping time [s] where ``entry`` runs the paper's recommended cyclogram
+    at a rate of its table, else (NaN, NaN)."""
+    row = PAPER_TABLE.get(entry["omega0_deg_s"])
+    if row is None or (entry["dt_measure_s"], entry["dt_control_s"]) != row[0]:
+        return (float("nan"), float("nan"))
+    return row[1]
+
+
 def _ours(entry) -> dict | None:
     if entry is None:
         return None

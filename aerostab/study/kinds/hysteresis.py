@@ -6,11 +6,17 @@ when ``control.mode`` is ``bdot``. A study typically has the rods alone from a s
 (``control.mode: none``, 0.5 °/s) and B-dot from 30 °/s with and without rods.
 
 Besides the damping time, final rate and spin-up of ``bdot``, each case reports over the last
-``detumbling.settling_window_s`` of the horizon the **settling angle** (the largest angle of
-attack α there: the amplitude the aerodynamically stabilised satellite settles to) and the
-**residual rate** (the mean inertial |ω| there; a satellite that follows the flow still turns at
-the orbital rate, reported beside it as ``orbital_rate_deg_s``). With several realisations each
-is the median over the realisations that did not fail.
+``detumbling.settling_window_s`` of the horizon:
+
+- the **trim angle** (``trim_angle_deg``): the median angle of attack α there, the steady offset
+  about which α swings. This is how we read the paper's Fig. 13 ("settles at a trim angle of about
+  8°"): the level of the α(t) curve at the end, not its peaks;
+- the **settling angle** (``settling_angle_deg``): the largest α there, the amplitude the
+  aerodynamically stabilised satellite settles to (what the Monte Carlo kinds bound);
+- the **residual rate** (``residual_rate_deg_s``): the mean inertial |ω| there; a satellite that
+  follows the flow still turns at the orbital rate, reported beside it as ``orbital_rate_deg_s``.
+
+With several realisations each is the median over the realisations that did not fail.
 """
 
 import math
@@ -26,18 +32,19 @@ from aerostab.study.kinds.values import finite_or_none, nan_if_none
 OUTPUTS_DOC = """\
 - `summary.json`: `rate_threshold_deg_s`, `damped_cases` and `spun_up_cases` (counts),
   `cases`: a list of `{label, omega0_deg_s, control, rods,
-  damping_time_s, final_rate_deg_s, spun_up, settling_angle_deg, residual_rate_deg_s,
+  damping_time_s, final_rate_deg_s, spun_up, trim_angle_deg, settling_angle_deg, residual_rate_deg_s,
   orbital_rate_deg_s, final_alpha_deg, settling_window_s}` and the other keys of a `bdot` case
-  (`dt_measure_s, dt_control_s, realisations, failed, …`). `settling_angle_deg`: the largest α over
-  the last `detumbling.settling_window_s`; `residual_rate_deg_s`: the mean inertial |ω| over it
-  (compare `orbital_rate_deg_s`, the rate of a satellite that follows the flow).
+  (`dt_measure_s, dt_control_s, realisations, failed, …`). Over the last `detumbling.settling_window_s`:
+  `trim_angle_deg` the median α (the steady offset, as the paper reads Fig. 13), `settling_angle_deg`
+  the largest α, `residual_rate_deg_s` the mean inertial |ω| (compare `orbital_rate_deg_s`, the rate
+  of a satellite that follows the flow).
 - `hysteresis_cases.csv`: one row per case: `case_index, label, control, rods, omega0_deg_s,
-  damping_time_s, final_rate_deg_s, settling_angle_deg, residual_rate_deg_s, orbital_rate_deg_s,
-  final_alpha_deg, spun_up, settling_window_s, realisations, failed` (`case_index`: the case's index in
-  the study).
+  damping_time_s, final_rate_deg_s, trim_angle_deg, settling_angle_deg, residual_rate_deg_s,
+  orbital_rate_deg_s, final_alpha_deg, spun_up, settling_window_s, realisations, failed` (`case_index`: the
+  case's index in the study).
 - `detumbling_cases.csv`, `detumbling.csv` (rows keyed by `case_index`), `samples.npz`: as for `bdot`.
 - `hysteresis.png`: |ω|(t) (log scale, the threshold and the orbital rate dashed) and α(t), one
-  line per case, the settling window shaded.
+  line per case, the settling window shaded, the trim angle dotted.
 """
 
 
@@ -48,12 +55,14 @@ def orbital_rate_deg_s(orbit) -> float:
 
 
 def settling(run, window_s: float) -> dict:
-    """Settling angle (max α) and residual rate (mean |ω|) over the last ``window_s`` of the records."""
+    """Trim angle (median α), settling angle (max α) and residual rate (mean |ω|) over the last
+    ``window_s`` of the records, each the median over the realisations that did not fail."""
     ok = ~run.failed
     if not ok.any():
-        return dict(settling_angle_deg=None, residual_rate_deg_s=None, final_alpha_deg=None)
+        return dict(trim_angle_deg=None, settling_angle_deg=None, residual_rate_deg_s=None, final_alpha_deg=None)
     window = run.time_s >= run.time_s[-1] - window_s
     return dict(
+        trim_angle_deg=finite_or_none(np.median(np.median(run.alpha_deg[ok][:, window], axis=1))),
         settling_angle_deg=finite_or_none(np.median(np.max(run.alpha_deg[ok][:, window], axis=1))),
         residual_rate_deg_s=finite_or_none(np.median(np.mean(run.rate_deg_s[ok][:, window], axis=1))),
         final_alpha_deg=finite_or_none(np.median(run.alpha_deg[ok, -1])),
@@ -64,6 +73,7 @@ HYSTERESIS_COLUMNS = (
     "omega0_deg_s",
     "damping_time_s",
     "final_rate_deg_s",
+    "trim_angle_deg",
     "settling_angle_deg",
     "residual_rate_deg_s",
     "orbital_rate_deg_s",

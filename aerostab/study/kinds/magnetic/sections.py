@@ -246,8 +246,8 @@ class HysteresisDetumblingSection(DetumblingSection):
     settling_window_s: float = option(
         5400.0,
         gt=0,
-        description="The last part of the horizon over which the settling angle (max α) and the residual rate "
-        "(mean |ω|) are taken (5400 s: about one orbit).",
+        description="The last part of the horizon over which the trim angle (median α), the settling angle (max α) "
+        "and the residual rate (mean |ω|) are taken (5400 s: about one orbit).",
     )
 
 

@@ -177,6 +177,7 @@ def case_entry(run: CaseRun) -> dict:
         dt_compute_s=bdot.dt_compute_s,
         dt_delay_s=bdot.dt_delay_s,
         gain=bdot.gain,
+        dipole_limit_A_m2=bdot.max_current_A * bdot.coil_area_m2,
         realisations=int(run.rate_deg_s.shape[0]),
         failed=int(np.sum(run.failed)),
         initial_rate_deg_s=finite_or_none(np.median(run.rate_deg_s[ok, 0])) if ok.any() else None,
@@ -195,7 +196,7 @@ def cases_table(entries: list[dict]) -> dict[str, np.ndarray]:
         label=np.array([e["label"] for e in entries], dtype=object),
         omega0_deg_s=np.array([nan_if_none(e["omega0_deg_s"]) for e in entries], dtype=float),
     )
-    for name in ("dt_measure_s", "dt_compute_s", "dt_control_s", "dt_delay_s", "gain"):
+    for name in ("dt_measure_s", "dt_compute_s", "dt_control_s", "dt_delay_s", "gain", "dipole_limit_A_m2"):
         columns[name] = np.array([e[name] for e in entries], dtype=float)
     columns["control"] = np.array([e["control"] for e in entries], dtype=object)
     columns["rods"] = np.array([e["rods"] for e in entries], dtype=bool)
