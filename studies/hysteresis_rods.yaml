@@ -1,8 +1,10 @@
 # Hysteresis rods (docs/models.md#magnetic-control; the paper's Figs. 13, 14).
 #
-# 1. rods alone (no coils) from 0.5 deg/s: the angular rate and the angle of attack over 12 orbits,
-#    the settling angle (largest alpha over the last orbit) and the residual rate (mean |omega| there);
-# 2. B-dot from 30 deg/s with the rods and 3. without them, over two orbits.
+# 1. rods alone (no coils) from 0.5 deg/s (Fig. 13): the angular rate and the angle of attack over 12
+#    orbits; over the last orbit the trim angle (median alpha: the steady offset the paper reads as
+#    "about 8 deg"), the settling angle (largest alpha) and the residual rate (mean |omega|);
+# 2. B-dot from 30 deg/s with the rods and 3. without them (Fig. 14), over four orbits, with the
+#    paper's cyclogram for 30 deg/s (dt_measure = 3 s, dt_control = 4 s), which damps within them.
 # Rods: two thin HyMu-80 rods, one along body y and one along body z, 1 mm x 1 mm x 95 mm each, the
 # paper's parallelogram loop with tanh saturation, apparent loop of such a rod (H_c = 12 A/m,
 # B_r = 0.004 T, B_s = 0.025 T; aerostab.torques.hysteresis.ROD_LOOPS["hymu80_apparent"], sources
@@ -11,14 +13,14 @@
 # epoch 2026-01-01, IGRF-14, GOST 4401-81 co-rotating, aerodynamic and gravity-gradient torques; the
 # rods-alone case starts at alpha0 = 30 deg with 0.5 deg/s about (0, 1, 1)/sqrt(2) relative to the
 # orbital frame (assumed), the B-dot cases nose-first at 30 deg/s about body z (inertial), cyclogram
-# (0.5 s, 0.1 s, 0.5 s, 0.25 s), gain 2e4 A m^2 s/T, 0.1 A m^2 per axis, magnetometer sampled at 20 Hz.
+# (3 s, 0.1 s, 4 s, 0.25 s), gain 2e4 A m^2 s/T, 0.1 A m^2 per axis, magnetometer sampled at 20 Hz.
 #
 # Run:  aerostab run studies/hysteresis_rods.yaml        (about 1 min on a 2-core CPU)
 name: hysteresis-rods
 kind: hysteresis
 description: >
   Hysteresis rods on SamSat-QB50 at 400 km: rods alone from 0.5 deg/s (12 orbits), B-dot from 30 deg/s
-  with and without rods (two orbits).
+  with and without rods, cyclogram (3 s, 4 s) (four orbits).
 spacecraft:
   preset: samsat-qb50
 orbit:
@@ -42,9 +44,9 @@ control:
   mode: bdot
   bdot:
     gain: 2.0e4
-    dt_measure_s: 0.5
+    dt_measure_s: 3.0
     dt_compute_s: 0.1
-    dt_control_s: 0.5
+    dt_control_s: 4.0
     dt_delay_s: 0.25
     max_current_A: 0.2
     coil_area_m2: 0.5
@@ -59,7 +61,7 @@ rods:
   relative_permeability: 1.0
   saturate: true
 simulation:
-  horizon_s: 10800
+  horizon_s: 21600
   output_step_s: 30
 montecarlo:
   realisations: 1
