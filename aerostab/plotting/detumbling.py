@@ -486,7 +486,7 @@ def plot_hysteresis(results_dir, file_name: str = "hysteresis.png") -> Path:
         f" ({ALPHA_ENVELOPE_ORBITS * period_s:.0f} s)" if np.isfinite(period_s) else ""
     )
     handles.append(Patch(color="0.5", alpha=0.35, lw=0, label=f"α: running min-max over {quarter}"))
-    handles.append(Line2D([], [], color="0.3", lw=0.9, ls=":", label="settling angle: largest α in the shaded window"))
+    handles.append(Line2D([], [], color="0.3", lw=0.9, ls=":", label="trim angle: median α in the shaded window"))
     figure.legend(handles=handles, loc="outside lower center", ncol=2, fontsize="small", frameon=False)
     axes[0, 0].set_ylabel("|ω| (inertial) [deg/s]")
     axes[1, 0].set_ylabel("angle of attack α [deg]")
