@@ -28,7 +28,9 @@ bounds) → ``converged``; the restoration held by bounds while the exact estima
 p_target for two iterations → ``infeasible`` (no design in the bounds meets it); else
 ``iterations_exhausted``.
 
-The optimiser only sees a callable ``evaluate(values) -> Evaluation``; it has no JAX in it.
+The optimiser only sees a callable ``evaluate(values) -> Evaluation``; it has no JAX in it. The scaling to
+u, the holding of bounds and the optax state are those of :mod:`aerostab.design.bounded`, which the B-dot
+cyclogram synthesis (:mod:`aerostab.design.cyclogram`) uses too.
 """
 
 import dataclasses
@@ -37,12 +39,11 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-import optax
 
+from aerostab.design.bounded import METHODS, Box, ProjectedOptax, Recorder
 from aerostab.design.requirement import exact_probability, smoothed_probability, target_probability
 
-#: optax optimisers by the name a study gives.
-METHODS = {"adam": optax.adam, "sgd": optax.sgd}
+__all__ = ["METHODS", "Iteration", "OptimisationResult", "OptimiserSettings", "optimise"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,11 +106,6 @@ class OptimisationResult:
         return len(self.history)
 
 
-def _held(u, step, tiny=1e-12):
-    """Variables that ``step`` would push out of [0, 1] from a bound they sit on."""
-    return ((u <= tiny) & (step < 0.0)) | ((u >= 1.0 - tiny) & (step > 0.0))
-
-
 def _describe(keys, values, held):
     parts = []
     for key, value in zip(keys, values, strict=True):
@@ -158,22 +154,22 @@ def optimise(
     """
     t_start = time.perf_counter()
     keys = tuple(keys)
-    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-    span = upper - lower
+    box = Box(lower, upper)
+    lower, span = box.lower, box.span
     cost = np.asarray(weights, dtype=float) * span
     if not np.any(cost != 0.0):
         raise ValueError("the objective has no weight on any design variable")
     cost = cost / np.linalg.norm(cost)
-    u = np.clip((np.asarray(start, dtype=float) - lower) / span, 0.0, 1.0)
+    u = box.to_unit(start)
     p_target = target_probability(p_star, n_realisations, settings.safety_sigmas)
-    optimiser = METHODS[settings.method](settings.learning_rate)
-    state = optimiser.init(np.zeros_like(u))
+    optimiser = ProjectedOptax(settings.method, settings.learning_rate, u.size)
     temperature = settings.temperature_start_deg
     radius = settings.trust_radius
-    history, previous_g, blocked_infeasible = [], None, 0
-    status, held_mask = "iterations_exhausted", np.zeros(u.shape, dtype=bool)
+    recorder, previous_g, blocked_infeasible = Recorder(progress), None, 0
+    history = recorder.history
+    status = "iterations_exhausted"
     for iteration in range(settings.iterations):
-        values = lower + u * span
+        values = box.from_unit(u)
         result = evaluate(values)
         p_s, gradient, effective = smoothed_probability(
             result.cos_alpha_max, result.jacobian, result.failed, alpha_star_deg, temperature
@@ -184,23 +180,15 @@ def optimise(
         final = temperature <= settings.temperature_final_deg * (1 + 1e-12)
         usable = effective >= 1.0 and np.linalg.norm(grad_u) > 0.0
 
-        free = np.ones(u.shape, dtype=bool)
-        for _ in range(len(u) + 1):  # hold the variables that the step pushes out, until none is
+        def step_for(free, grad_u=grad_u, g=g, usable=usable, radius=radius):
             restoration, tangential = _steps(free, cost, grad_u, g, usable, radius)
-            update, _ = optimiser.update(tangential, state, u)
-            proposed = restoration + np.asarray(update)
-            newly_held = _held(u, proposed) & free
-            if not np.any(newly_held):
-                break
-            free &= ~newly_held
-        if np.any(held_mask != ~free):
-            # the tangent plane changed (a variable was held or released): the optimiser's moments
-            # belong to the old one (Adam's momentum would keep pushing the held direction's twin)
-            state = optimiser.init(np.zeros_like(u))
-            update, _ = optimiser.update(tangential, state, u)
-            proposed = restoration + np.asarray(update)
-        held_mask = ~free
-        held = {key: ("lower" if u[j] <= 0.5 else "upper") for j, key in enumerate(keys) if held_mask[j]}
+            return tangential, restoration, restoration
+
+        # variables that the step pushes out are held; a change of the held set restarts the optax
+        # state (the tangent plane changed: Adam's momentum would keep pushing the held direction's twin)
+        proposal = optimiser.propose(u, step_for)
+        free, tangential, restoration = proposal.free, proposal.direction, proposal.extra
+        held = Box.held_sides(keys, u, ~free)
         record = Iteration(
             iteration=iteration,
             values=[float(v) for v in values],
@@ -213,9 +201,7 @@ def optimise(
             held=sorted(held),
             wall_time_s=float(result.wall_time_s),
         )
-        history.append(record)
-        if progress is not None:
-            progress(record)
+        recorder.add(record)
         stationary = np.linalg.norm(tangential) <= settings.tolerance_stationarity
         if final and abs(g) <= settings.tolerance_probability and stationary and usable:
             status = "converged"
@@ -227,9 +213,7 @@ def optimise(
                 break
         else:
             blocked_infeasible = 0
-        _, state = optimiser.update(np.where(free, tangential, 0.0), state, u)
-        step = np.where(free, proposed, 0.0)
-        u = np.clip(u + step, 0.0, 1.0)
+        u = optimiser.commit(proposal, u)
         if previous_g is not None and math.copysign(1.0, g) != math.copysign(1.0, previous_g):
             radius *= 0.5
         else:
@@ -243,7 +227,7 @@ def optimise(
     held = {
         key: ("lower" if (np.asarray(last.values)[j] - lower[j]) <= 0.5 * span[j] else "upper")
         for j, key in enumerate(keys)
-        if held_mask[j]
+        if optimiser.held[j]
     }
     where = _describe(keys, last.values, held)
     if status == "converged":
