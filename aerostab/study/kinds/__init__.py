@@ -11,6 +11,7 @@ from aerostab.study.kinds.critical_rates import CriticalRatesKind
 from aerostab.study.kinds.design_bound import DesignBoundKind
 from aerostab.study.kinds.design_optimisation import DesignOptimisationKind
 from aerostab.study.kinds.hysteresis import HysteresisKind
+from aerostab.study.kinds.magnetometer_coupling import MagnetometerCouplingKind
 from aerostab.study.kinds.moment_characteristic import MomentCharacteristicKind
 from aerostab.study.kinds.orbit_decay import OrbitDecayKind
 from aerostab.study.kinds.resonance import ResonanceKind
@@ -42,6 +43,7 @@ register_kind(ResonanceMapKind())
 register_kind(OrbitDecayKind())
 register_kind(BdotKind())
 register_kind(HysteresisKind())
+register_kind(MagnetometerCouplingKind())
 
 __all__ = [
     "KINDS",
@@ -52,6 +54,7 @@ __all__ = [
     "DesignOptimisationKind",
     "HysteresisKind",
     "KindOutputs",
+    "MagnetometerCouplingKind",
     "MomentCharacteristicKind",
     "OrbitDecayKind",
     "ResonanceKind",
