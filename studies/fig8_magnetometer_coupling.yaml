@@ -16,7 +16,7 @@
 # The error against the delay repeats the last cycle's measurement with the previous dipole's residual
 # dt_delay older (0 ... 0.5 s), over 4000 noise draws common to every delay.
 #
-# Run:  aerostab run studies/fig8_magnetometer_coupling.yaml        (about 30 s on a 2-core CPU)
+# Run:  aerostab run studies/fig8_magnetometer_coupling.yaml        (20 s to 1 min on a 2-core CPU, with its load)
 name: fig8-magnetometer-coupling
 kind: magnetometer_coupling
 description: >

@@ -108,7 +108,10 @@ def _error_panels(figure, grid, table: dict, summary: dict) -> None:
     )
     axis.set_ylabel(f"error of Ḃ_{worst} [nT/s]")
     axis.set_title(f"error of the estimated Ḃ, body axis {worst} (largest previous dipole)", fontsize=9)
-    axis.legend(fontsize=7, loc="lower left")
+    # room above the curves for the legend (the curves span the lower decades)
+    low, high = axis.get_ylim()
+    axis.set_ylim(low, high * (high / low) ** 0.6)
+    axis.legend(fontsize=6.5, loc="upper right", ncol=2)
     axis.tick_params(labelbottom=False)
     angle = figure.add_subplot(grid[2:4, 1], sharex=axis)
     angle.fill_between(
