@@ -1,0 +1,75 @@
+# The study as it was run: every default filled in, --set overrides applied.
+# The sections are those of the first case; `cases` lists each case with what differs from it.
+# Running this file again gives the same cases.
+name: fig8-magnetometer-coupling
+kind: magnetometer_coupling
+description: |
+  Magnetometer readings of SamSat-QB50 tumbling at 30 deg/s through three B-dot cycles (1.5 s, 1 s) with the coils' field while on and its decay after switch-off; the B-dot measurement error and the dipole angle error against the delay dt_delay = 0 ... 0.5 s.
+confirm_large_run: false
+spacecraft:
+  preset: samsat-qb50
+  size_m: [0.3, 0.1, 0.1]
+  mass_kg: 2.0
+  inertia_kg_m2: [0.0033, 0.012, 0.012]
+  cp_offset_m: 0.055
+  drag_coefficient: 2.2
+orbit:
+  altitude_km: 400.0
+  inclination_deg: 51.6
+  raan_deg: 0.0
+  decay: false
+  mu_m3_s2: 398600441800000.0
+  earth_radius_km: 6371.0
+  epoch: '2026-01-01'
+environment:
+  atmosphere: gost4401-81
+  corotation: true
+  torques: [aerodynamic, gravity_gradient]
+  magnetic_field: igrf
+  residual_dipole_A_m2:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+initial:
+  alpha0_deg: 0.0
+  plane_angle_deg: 0.0
+  rates:
+    law: tumbling
+    frame: inertial
+    magnitude_deg_s: 30.0
+    direction: fixed
+    axis:
+      x: 0.0
+      y: 0.0
+      z: 1.0
+control:
+  mode: bdot
+  bdot:
+    gain: 20000.0
+    dt_measure_s: 1.5
+    dt_compute_s: 0.1
+    dt_control_s: 1.0
+    dt_delay_s: 0.25
+    max_current_A: 0.2
+    coil_area_m2: 0.5
+    saturation: clip
+magnetometer:
+  noise_std_nT: 1500.0
+  resolution_nT: 150.0
+  range_uT: 4800.0
+  sample_interval_s: 0.01
+  bias_nT:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+  coil_coupling_T_per_A_m2: 0.0016
+  coil_decay_time_s: 0.035
+coupling:
+  cycles: 3
+  delays_s:
+    min: 0.0
+    max: 0.5
+    step: 0.025
+montecarlo:
+  realisations: 4000
+  seed: 1
