@@ -4,7 +4,7 @@
 name: bdot-10-and-90
 kind: bdot
 description: |
-  B-dot detumbling of SamSat-QB50 from 10 and from 90 deg/s, short cyclogram (0.5 s, 0.5 s), four orbits.
+  B-dot detumbling of SamSat-QB50 from 10 and from 90 deg/s with the flight cyclogram (1.5 s, 1 s), 30 random tumble axes with sensor noise each, 50000 s.
 confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
@@ -37,7 +37,7 @@ initial:
     law: tumbling
     frame: inertial
     magnitude_deg_s: 10.0
-    direction: fixed
+    direction: random
     axis:
       x: 0.0
       y: 0.0
@@ -46,9 +46,9 @@ control:
   mode: bdot
   bdot:
     gain: 20000.0
-    dt_measure_s: 0.5
+    dt_measure_s: 1.5
     dt_compute_s: 0.1
-    dt_control_s: 0.5
+    dt_control_s: 1.0
     dt_delay_s: 0.25
     max_current_A: 0.2
     coil_area_m2: 0.5
@@ -77,11 +77,11 @@ rods:
   remanence_T: null
   saturation_T: null
 simulation:
-  horizon_s: 21600.0
+  horizon_s: 50000.0
   max_step_s: 0.05
-  output_step_s: 30.0
+  output_step_s: 50.0
 montecarlo:
-  realisations: 1
+  realisations: 30
   seed: 1
   chunk_size: null
 detumbling:

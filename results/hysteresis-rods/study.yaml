@@ -4,7 +4,7 @@
 name: hysteresis-rods
 kind: hysteresis
 description: |
-  Hysteresis rods on SamSat-QB50 at 400 km: rods alone from 0.5 deg/s (12 orbits), B-dot from 30 deg/s with and without rods (two orbits).
+  Hysteresis rods on SamSat-QB50 at 400 km: rods alone from 0.5 deg/s (12 orbits), B-dot from 30 deg/s with and without rods, cyclogram (3 s, 4 s) (four orbits).
 confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
@@ -46,9 +46,9 @@ control:
   mode: none
   bdot:
     gain: 20000.0
-    dt_measure_s: 0.5
+    dt_measure_s: 3.0
     dt_compute_s: 0.1
-    dt_control_s: 0.5
+    dt_control_s: 4.0
     dt_delay_s: 0.25
     max_current_A: 0.2
     coil_area_m2: 0.5
@@ -101,7 +101,7 @@ cases:
   control:
     mode: bdot
   simulation:
-    horizon_s: 10800.0
+    horizon_s: 21600.0
     max_step_s: 0.05
 - label: B-dot without rods from 30 °/s
   environment:
@@ -116,5 +116,5 @@ cases:
   control:
     mode: bdot
   simulation:
-    horizon_s: 10800.0
+    horizon_s: 21600.0
     max_step_s: 0.05
