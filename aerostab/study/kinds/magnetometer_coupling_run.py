@@ -3,16 +3,15 @@
 What is computed is described in :mod:`aerostab.study.kinds.magnetometer_coupling`.
 """
 
-import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
 from aerostab.control.bdot import PHASE_NAMES
-from aerostab.dynamics import initial_state
 from aerostab.magnetometer_readings import bdot_error_against_delay, readings_through_cycles
-from aerostab.montecarlo.dispersions import realisation_key, realisation_keys, sample_batch
+from aerostab.montecarlo.dispersions import realisation_key, realisation_keys
 from aerostab.study.build import build_controller, build_cyclogram, build_magnetometer, build_model, build_tip_off
 from aerostab.study.kinds.base import KindOutputs
+from aerostab.study.kinds.magnetic.runner import initial_states
 from aerostab.study.kinds.magnetometer_coupling import PAPER_MIN_DELAY_S
 from aerostab.study.kinds.values import finite_or_none
 from aerostab.study.schema import grid_values
@@ -31,12 +30,6 @@ ASSUMPTIONS = (
     "All vectors in body axes; the true Ḃ is the field's rate as the body sees it, C_BN dB_N/dt − ω_B × B_B, "
     "at the measurement's last sample.",
 )
-
-
-@eqx.filter_jit
-def _initial_state(model, tip_off, seed):
-    alpha0, plane, rates = sample_batch(tip_off, seed, jnp.arange(1))
-    return initial_state(model, alpha0[0], rates[0], rates_frame=tip_off.frame, plane_angle_rad=plane[0])
 
 
 def _nano(values) -> np.ndarray:
@@ -157,7 +150,7 @@ def run_coupling_case(case) -> KindOutputs:
     controller = build_controller(study.control)
     cyclogram = build_cyclogram(study.control, study.magnetometer)
     seed = int(study.montecarlo.seed)
-    y0 = _initial_state(model, build_tip_off(study.initial), seed)
+    y0 = initial_states(model, build_tip_off(study.initial), seed, jnp.arange(1))[0][0]
     readings = readings_through_cycles(
         model,
         y0,

@@ -84,7 +84,9 @@ def field_tabulated(model, horizon_s: float, y0_all) -> object:
 
 
 @eqx.filter_jit
-def _initial_states(model, tip_off, seed, indices):
+def initial_states(model, tip_off, seed, indices):
+    """The states (n, 9) of realisations ``indices`` of ``tip_off`` (its own key stream per realisation,
+    :func:`aerostab.montecarlo.dispersions.sample_batch`) and their drawn rates (n, 3) [rad/s]."""
     alpha0, plane, rates = sample_batch(tip_off, seed, indices)
     frame = tip_off.frame
 
@@ -218,7 +220,7 @@ def _prepare_group(cases, members, position: int, context, kind_name: str) -> _G
     indices = jnp.arange(n_real)
     y0_parts, rate_parts = [], []
     for index in members:  # the cases of a group share the model: only their tip-offs differ
-        y0, rates = _initial_states(model, build_tip_off(cases[index].study.initial), seed, indices)
+        y0, rates = initial_states(model, build_tip_off(cases[index].study.initial), seed, indices)
         y0_parts.append(np.asarray(y0))
         rate_parts.append(np.rad2deg(np.asarray(rates)))
     y0_all = np.concatenate(y0_parts)
