@@ -84,7 +84,7 @@ HYSTERESIS_COLUMNS = (
 class HysteresisKind(StudyKind):
     name = "hysteresis"
     description = (
-        "hysteresis rods alone or beside B-dot: |ω|(t) and α(t), damping time, settling angle and residual rate"
+        "hysteresis rods alone or beside B-dot: |ω|(t) and α(t), damping time, trim and settling angles, residual rate"
     )
     common_sections = COMMON_SECTIONS
     sections = {**SECTIONS, "detumbling": HysteresisDetumblingSection}
