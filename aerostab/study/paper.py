@@ -140,6 +140,20 @@ DIFFERENCES: dict[str, list[Difference]] = {
             "other are not distinguished by 30 realisations (damping_table.md gives the ranges).",
         ),
     ],
+    "fig8-magnetometer-coupling": [
+        Difference(
+            "smallest delay Δd after switching the coils off [s] (Fig. 8)",
+            "0.25",
+            lambda s: {
+                "residual_below_one_lsb": s["delay_residual_below_lsb_s"],
+                "bias_below_noise": s["delay_bias_below_noise_s"],
+            },
+            "The LSB delay agrees by construction: the coils' decay time τ_d = 0.035 s is not measured but was "
+            "chosen so that the residual of the saturated 0.1 A·m² dipole falls below one LSB within 0.25 s. "
+            "With our sensor model the noise of the Ḃ estimate alone would allow a shorter delay (the bias "
+            "falls below it earlier); every delay here is proportional to τ_d (docs/magnetometer-coupling.md).",
+        ),
+    ],
     "hysteresis-rods": [
         Difference(
             "trim angle with the rods alone from 0.5 °/s [°] (Fig. 13)",
