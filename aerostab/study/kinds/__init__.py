@@ -7,6 +7,7 @@ added to :data:`KINDS` below (``register_kind`` does it for code outside the pac
 from aerostab.study.kinds.alpha_max_cdf import AlphaMaxCdfKind
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.kinds.bdot import BdotKind
+from aerostab.study.kinds.bdot_synthesis import BdotSynthesisKind
 from aerostab.study.kinds.critical_rates import CriticalRatesKind
 from aerostab.study.kinds.design_bound import DesignBoundKind
 from aerostab.study.kinds.design_optimisation import DesignOptimisationKind
@@ -42,6 +43,7 @@ register_kind(ResonanceKind())
 register_kind(ResonanceMapKind())
 register_kind(OrbitDecayKind())
 register_kind(BdotKind())
+register_kind(BdotSynthesisKind())
 register_kind(HysteresisKind())
 register_kind(MagnetometerCouplingKind())
 
@@ -49,6 +51,7 @@ __all__ = [
     "KINDS",
     "AlphaMaxCdfKind",
     "BdotKind",
+    "BdotSynthesisKind",
     "CriticalRatesKind",
     "DesignBoundKind",
     "DesignOptimisationKind",
