@@ -11,10 +11,14 @@ orbit; the sensor noise below) run the full closed loop (:func:`aerostab.detumbl
 for a window W, and
 
     a_j = (2/W²) · mean_i ∫_0^W (ω_j − |ω_i(t)|) dt      (exact for a constant deceleration),
-    t̂_d = Σ_j (e_{j+1} − e_j) / a_j⁺,   a⁺ = ε softplus(a/ε),  ε_j = (e_{j+1} − e_j)/H,
+    t̂_d = Σ_j (e_{j+1} − e_j) / a_j⁺,   a⁺ = (a + sqrt(a² + 4ε²))/2,  ε_j = (e_{j+1} − e_j)/H,
 
-H the verification horizon (a band the loop cannot cross within H costs about H; a spin-up, a < 0,
-costs more). The midpoint rule in geometric bands is exact for a constant deceleration (the saturated
+H the verification horizon: ``a⁺ → a`` for ``a ≫ ε``, a band the loop cannot cross (a = 0) costs H, and a
+spin-up (a < 0, ``a⁺ ≈ ε²/|a|``) costs ``H·|a|/ε``, linear in how fast it spins up, so that the gradient
+still points out of it (a logistic floor ``ε softplus(a/ε)`` made that cost exponential in |a|: measured
+from the box's centre at 90 °/s, where the top band spins up, it sent the optimiser further in).
+
+The midpoint rule in geometric bands is exact for a constant deceleration (the saturated
 dipole) and for an exponential decay (the unsaturated law, a ∝ ω) up to ``(r−1)/√r`` against ``ln r``
 (1.7 % too long for the ratio r ≈ 1.89 of six bands from 2 to 90 °/s).
 
@@ -97,6 +101,8 @@ class SynthesisSettings:
         bands: M, rate bands from the threshold to ω0.
         realisations: N, common-random-number realisations per band.
         window_s: W, simulated time per realisation [s].
+        window_turns: the window of band j is ``min(W, turns·360°/ω_j)``: as many turns of the tumble at every
+            rate (``None``: W for every band).
         seed: seed of the tip-off, window-start (``environment`` stream) and sensor-noise draws.
         noise: sensor noise on the gradient path (common random numbers) or off.
         control_step_s: longest RK4 step over the longest Δctr in the bounds [s].
@@ -108,6 +114,7 @@ class SynthesisSettings:
     bands: int = 6
     realisations: int = 32
     window_s: float = 300.0
+    window_turns: float | None = 8.0
     seed: int = 0
     noise: bool = True
     control_step_s: float = 0.25
@@ -131,9 +138,9 @@ def damping_time_estimate(decelerations, edges, horizon_s: float):
     a = np.asarray(decelerations, dtype=float)
     widths = np.diff(np.asarray(edges, dtype=float))
     floor = widths / float(horizon_s)
-    x = a / floor
-    positive = floor * np.logaddexp(0.0, x)  # ε softplus(a/ε)
-    slope = 0.5 * (1.0 + np.tanh(0.5 * x))  # d positive / d a: the logistic, without overflow
+    root = np.sqrt(a * a + 4.0 * floor * floor)
+    positive = 0.5 * (a + root)  # a⁺
+    slope = 0.5 * (1.0 + a / root)  # d a⁺ / d a
     return float(np.sum(widths / positive)), -widths / positive**2 * slope
 
 
@@ -168,8 +175,9 @@ class _Path(eqx.Module):
     window_nodes: int = eqx.field(static=True)
     noise: bool = eqx.field(static=True)
 
-    def deceleration(self, params, y0, table_offset, key, omega_start_deg_s):
-        """One realisation's mean deceleration over the window [°/s²] at ``params = (Δm, Δctr, log10 k)``."""
+    def deceleration(self, params, y0, table_offset, key, omega_start_deg_s, window_s):
+        """One realisation's mean deceleration over its window ``window_s`` ≤ W [°/s²] at ``params = (Δm, Δctr,
+        log10 k)`` (the run lasts W; the records after the window do not enter)."""
         dt_measure, dt_control, log10_gain = params[0], params[1], params[2]
         cyclogram = Cyclogram(
             dt_measure,
@@ -209,25 +217,25 @@ class _Path(eqx.Module):
             n_cycles=self.n_cycles,
         )
         lost = omega_start_deg_s - run.rate_deg_s
-        area = jnp.sum(0.5 * (lost[1:] + lost[:-1]) * jnp.diff(run.time_s))
-        return 2.0 * area / self.window_s**2
+        area = jnp.sum(0.5 * (lost[1:] + lost[:-1]) * jnp.diff(jnp.minimum(run.time_s, window_s)))
+        return 2.0 * area / window_s**2
 
 
-def _lanes_value_and_jacobian(mesh, path: _Path, params, tangents, y0s, offsets, keys, omegas):
+def _lanes_value_and_jacobian(mesh, path: _Path, params, tangents, y0s, offsets, keys, omegas, windows):
     """Every realisation's deceleration and its directional derivatives along ``tangents`` (k, 3) (forward mode)."""
 
     def lanes(shared, lane_inputs):
         path, params, tangents = shared
 
-        def one(y0, offset, key, omega):
+        def one(y0, offset, key, omega, window):
             def value(p):
-                return path.deceleration(p, y0, offset, key, omega)
+                return path.deceleration(p, y0, offset, key, omega, window)
 
             return jax.vmap(lambda tangent: jax.jvp(value, (params,), (tangent,)), out_axes=(None, 0))(tangents)
 
         return jax.vmap(one)(*lane_inputs)
 
-    return shard_lanes(mesh, (path, params, tangents), (y0s, offsets, keys, omegas), lanes)
+    return shard_lanes(mesh, (path, params, tangents), (y0s, offsets, keys, omegas, windows), lanes)
 
 
 #: One compiled program per problem structure; every evaluation of a problem reuses it.
@@ -272,6 +280,9 @@ class CyclogramProblem:
             raise ValueError(f"CyclogramProblem: the lower bound of Δm must be at least {2 * interval} s (3 samples)")
         self.edges, self.nodes = rate_bands(float(omega0_deg_s), settings.threshold_deg_s, settings.bands)
         self.omega0_deg_s = float(omega0_deg_s)
+        turns = settings.window_turns
+        windows = np.full(self.nodes.shape, float(settings.window_s))
+        self.windows_s = windows if turns is None else np.minimum(windows, turns * 360.0 / self.nodes)
         fine = DEFAULT_DETUMBLING_MAX_STEP_S
         steps = DetumblingSteps(
             measure=1,
@@ -329,12 +340,13 @@ class CyclogramProblem:
             jnp.asarray(offsets)[padded],
             realisation_keys(settings.seed, "sensor_noise", indices)[padded],
             jnp.asarray(omegas)[padded],
+            jnp.asarray(np.repeat(self.windows_s, settings.realisations))[padded],
         )
         self.evaluations = 0
 
     @property
     def simulated_seconds_per_evaluation(self) -> float:
-        """Realisations × simulated seconds of one evaluation (the tangents not counted)."""
+        """Realisations × simulated seconds of one evaluation (each runs W; the tangents not counted)."""
         return float(self.n_lanes * self.settings.window_s)
 
     def evaluate(self, values, free=VARIABLE_KEYS) -> Evaluation:

@@ -53,10 +53,21 @@ def test_the_optimiser_runs_within_the_bounds_and_keeps_its_best(tiny):
     assert case["synthesised"]["gain"] == pytest.approx(2.0e4)  # not a variable by default: held
     assert case["objective_best_s"] == pytest.approx(min(history["objective_s"]))
     assert case["objective_best_s"] <= case["objective_start_s"]
-    assert (history["dt_measure_s"][0], history["dt_control_s"][0]) == (0.3, 0.6)  # starts at control.bdot
+    # the screening: control.bdot's point, then the centres of 3 × 3 cells of the box; the descent starts at its best
+    screening = case["screening"]
+    assert len(screening) == 10
+    assert (screening[0]["dt_measure_s"], screening[0]["dt_control_s"]) == (0.3, 0.6)
+    cells = sorted({(p["dt_measure_s"], p["dt_control_s"]) for p in screening[1:]})
+    np.testing.assert_allclose(
+        cells, [(0.2 + 0.4 * (i + 0.5) / 3, 0.3 + 0.7 * (j + 0.5) / 3) for i in range(3) for j in range(3)]
+    )
+    best = min(screening, key=lambda p: p["objective_s"])
+    start = (history["dt_measure_s"][0], history["dt_control_s"][0])
+    assert start == pytest.approx((best["dt_measure_s"], best["dt_control_s"]), rel=1e-10)
+    assert history["objective_s"][0] == pytest.approx(best["objective_s"])
     assert np.all(np.isnan(history["d_objective_d_gain"]))
-    # 2 iterations × 2 bands × 4 realisations × 6 s; the verification 3 × 12 s; the grid 17 × 30 × 50000 s
-    assert case["simulated_s"] == {"optimiser": 96.0, "verification": 36.0, "grid": 17 * 30 * 50000.0}
+    # (10 screened + 2 iterations) × 2 bands × 4 realisations × 6 s; verification 3 × 12 s; grid 17 × 30 × 50000 s
+    assert case["simulated_s"] == {"optimiser": 576.0, "verification": 36.0, "grid": 17 * 30 * 50000.0}
     bands = read_table(tiny.out_dir / "synthesis_bands.csv")
     np.testing.assert_allclose(bands["low_deg_s"], [2.0, math.sqrt(20.0)])
     np.testing.assert_allclose(bands["node_deg_s"], np.sqrt(bands["low_deg_s"] * bands["high_deg_s"]))

@@ -65,10 +65,16 @@ def test_damping_time_estimate_against_closed_forms():
     r = 45.0 ** (1 / 6)
     assert estimate == pytest.approx(exact * (r - 1) / (math.sqrt(r) * math.log(r)), rel=1e-9)
     assert estimate == pytest.approx(exact, rel=0.02)  # 1.7 % for r = 1.89
-    # a band that cannot be crossed (a = 0) costs ln 2 · H; the slopes are those of central differences
-    a = np.array([0.0, 0.004, 0.006, 0.007, 0.01, 0.008])
+    # a band that cannot be crossed (a = 0) costs H; a spin-up costs H·|a|/ε (linear); the slopes are those
+    # of central differences
+    widths = np.diff(edges)
+    one_band = np.array([1.0, 1e9, 1e9, 1e9, 1e9, 1e9])  # only the first band costs anything
+    assert damping_time_estimate(0.0 * one_band, edges, 50000.0)[0] == pytest.approx(6 * 50000.0)
+    spin_up = -100.0 * widths[0] / 50000.0  # a = −100 ε
+    estimate = damping_time_estimate(np.where(one_band == 1.0, spin_up, 1e9), edges, 50000.0)[0]
+    assert estimate == pytest.approx(50000.0 * 100.0, rel=1e-3)
+    a = np.array([-0.001, 0.004, 0.006, 0.007, 0.01, 0.008])
     estimate, slopes = damping_time_estimate(a, edges, 50000.0)
-    assert estimate > 50000.0 * math.log(2.0)
     for j in range(6):
         e = np.zeros(6)
         e[j] = 1e-7

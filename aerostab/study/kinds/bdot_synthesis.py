@@ -9,7 +9,9 @@ Per case (one initial rate |ω0| of ``initial.rates``, law ``tumbling``):
    and the gain; the others held at ``control.bdot``'s) within ``bdot_synthesis.bounds`` minimising the
    damping time estimated from the loop's decelerations in ``bdot_synthesis.bands`` rate bands, on
    ``bdot_synthesis.realisations`` common random numbers per band (``bdot_synthesis.seed``), with
-   forward-mode gradients and optax (``bdot_synthesis.optimiser``), from ``control.bdot``'s values;
+   forward-mode gradients and optax (``bdot_synthesis.optimiser``), from the best of a coarse screening of the
+   box (``bdot_synthesis.screening``; the estimate is not convex: from the box's centre at 90 °/s, where the
+   top band spins up, the descent runs to the long cycles that do little at all) and ``control.bdot``'s values;
 3. verification: the ``bdot`` kind's closed loop (the full quantised, noisy sensor at the hardware's
    sample count) at the synthesised cyclogram, ``montecarlo.realisations`` realisations with
    ``montecarlo.seed`` (independent of the optimiser's), over ``simulation.horizon_s``: damping time
@@ -29,8 +31,9 @@ from aerostab.study.schema import Section, option
 
 OUTPUTS_DOC = """\
 - `synthesis.csv`: one row per case: `label, omega0_deg_s`, the start and the synthesised `dt_measure_s, dt_control_s,
-  gain` (`start_…`, `synthesised_…`), `objective_start_s, objective_best_s` (the estimated damping time t̂_d),
-  `iterations, status`, the verification's `damping_time_s, damping_q05_s, damping_q95_s, median_ci_low_s,
+  gain` (`start_…`: the descent's start, the best of the screening; `synthesised_…`), `objective_start_s,
+  objective_best_s` (the estimated damping time t̂_d), `iterations, status` (of the descent; `screened`: the
+  points of the screening), the verification's `damping_time_s, damping_q05_s, damping_q95_s, median_ci_low_s,
   median_ci_high_s, damped_fraction, spun_up_fraction`, the paper's `paper_dt_measure_s, paper_dt_control_s,
   paper_low_s, paper_high_s`, the grid's best `grid_dt_measure_s, grid_dt_control_s, grid_damping_time_s,
   grid_q05_s, grid_q95_s`, `verdict` and the simulated realisation-seconds `optimiser_simulated_s,
@@ -47,7 +50,8 @@ OUTPUTS_DOC = """\
 - `bdot_synthesis.png`: the estimated damping time against iteration; the synthesised (Δm, Δctr) per rate beside
   the paper's and the grid's best; the verified damping times beside theirs.
 - `summary.json`: `cases`: per case `{label, omega0_deg_s, variables, start, synthesised {dt_measure_s,
-  dt_control_s, gain}, objective_start_s, objective_best_s, status, message, iterations, verification
+  dt_control_s, gain}, objective_start_s, objective_best_s, status, message, iterations, screening [{dt_measure_s,
+  dt_control_s, gain, objective_s}], verification
   {realisations, seed, horizon_s, damping_time_s, damping_time_s_q05, damping_time_s_q95, median_ci_s,
   damped_fraction, spun_up_fraction}, paper {dt_measure_s, dt_control_s, damping_time_s} (null off the paper's
   table), grid_best {…, source} (null when not given), verdict, simulated_s {optimiser, verification, grid},
@@ -132,6 +136,13 @@ class BdotSynthesisSection(Section):
     noise: bool = option(True, description="Sensor noise on the gradient path (fixed draws per realisation).")
     control_step_s: float = option(
         0.25, gt=0, le=5, description="Longest RK4 step over the longest Δctr on the gradient path."
+    )
+    screening: int = option(
+        3,
+        ge=0,
+        le=10,
+        description="Before the descent, the estimate at the centres of a k × k … grid of cells of the box (k per "
+        "free variable) and at control.bdot's values; the descent starts from the best (0: from control.bdot's).",
     )
     optimiser: SynthesisOptimiserSection = option(
         default_factory=SynthesisOptimiserSection, description="The optax minimiser."
@@ -231,7 +242,8 @@ class BdotSynthesisKind(StudyKind):
             period = bounds.dt_measure_s[0] + bdot.dt_compute_s + bounds.dt_control_s[0] + bdot.dt_delay_s
             steps = bounds.dt_measure_s[0] / interval + bounds.dt_control_s[1] / synthesis.control_step_s + 10
             lanes = synthesis.bands * synthesis.realisations * (1 + len(synthesis.variables))
-            work = lanes * synthesis.window_s / period * steps * synthesis.optimiser.iterations
+            evaluations = synthesis.optimiser.iterations + synthesis.screening ** len(synthesis.variables) + 1
+            work = lanes * synthesis.window_s / period * steps * evaluations
             total += SizeEstimate(lane_steps=float(work))
         return total
 

@@ -2,6 +2,7 @@
 then the verification of every synthesised cyclogram through the ``bdot`` kind's runner, then the tables."""
 
 import dataclasses
+import itertools
 import math
 import sys
 
@@ -57,8 +58,10 @@ def _optimise_case(case, progress_stream):
         iterations=optimiser.iterations,
         tolerance_gradient=optimiser.tolerance_gradient,
     )
-    start = [bdot.dt_measure_s, bdot.dt_control_s, math.log10(bdot.gain)]
+    start = np.array([bdot.dt_measure_s, bdot.dt_control_s, math.log10(bdot.gain)])
     free = tuple(VARIABLES[name] for name in synthesis.variables)
+    screened = _screen(problem, start, free, synthesis.screening, lower, upper)
+    start = min(screened, key=lambda point: point[1])[0].copy()
 
     def progress(record):
         if progress_stream is not None:
@@ -70,9 +73,27 @@ def _optimise_case(case, progress_stream):
             )
 
     result = synthesise_cyclogram(problem, start, minimiser, progress, free)
-    synthesised = np.asarray(start, dtype=float)
+    synthesised = np.array(start, dtype=float)  # a copy: start is a screened point
     synthesised[[list(VARIABLES.values()).index(key) for key in free]] = result.values
-    return dict(problem=problem, result=result, free=free, start=np.asarray(start), synthesised=synthesised)
+    return dict(
+        problem=problem, result=result, free=free, start=np.asarray(start), synthesised=synthesised, screened=screened
+    )
+
+
+def _screen(problem, start, free, cells: int, lower, upper) -> list[tuple[np.ndarray, float]]:
+    """``(point, t̂_d)`` at ``start`` and at the centres of ``cells`` cells per free variable of the box."""
+    from aerostab.study.kinds.bdot_synthesis import VARIABLES
+
+    index = [list(VARIABLES.values()).index(key) for key in free]
+    low, span = np.asarray(lower)[index], np.asarray(upper)[index] - np.asarray(lower)[index]
+    points = [np.asarray(start, dtype=float)]
+    if cells > 0:
+        centres = (np.arange(cells) + 0.5) / cells
+        for u in itertools.product(centres, repeat=len(index)):
+            point = np.asarray(start, dtype=float).copy()
+            point[index] = low + np.asarray(u) * span
+            points.append(point)
+    return [(point, problem.evaluate(point, free).damping_time_s) for point in points]
 
 
 def _verification_case(case, synthesised) -> ResolvedCase:
@@ -116,7 +137,8 @@ def _entry(case, optimised, run, entry) -> dict:
     paper = PAPER_TABLE.get(omega0)
     grid = study.bdot_synthesis.grid_best
     verification_s = float(run.rate_deg_s.shape[0] * study.simulation.horizon_s)
-    optimiser_s = float(result.iterations * problem.simulated_seconds_per_evaluation)
+    evaluations = result.iterations + len(optimised["screened"])
+    optimiser_s = float(evaluations * problem.simulated_seconds_per_evaluation)
     grid_s = float(grid.cells * grid.realisations * grid.horizon_s) if grid is not None else None
     quantiles = entry["damping_time_s_quantiles"]
 
@@ -134,6 +156,7 @@ def _entry(case, optimised, run, entry) -> dict:
         status=result.status,
         message=result.message,
         iterations=result.iterations,
+        screening=[dict(**cyclogram(point), objective_s=float(value)) for point, value in optimised["screened"]],
         band_edges_deg_s=problem.edges.tolist(),
         verification=dict(
             realisations=int(run.rate_deg_s.shape[0]),
