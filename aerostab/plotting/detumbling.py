@@ -284,10 +284,11 @@ def plot_damping_table(results_dir, file_name: str = "damping_table.png") -> Pat
         return None
     study = _study(results_dir)
     horizon = float((study.get("simulation") or {}).get("horizon_s", np.nan))
-    figure = Figure(figsize=(8.0, 5.4), layout="constrained")
+    pairs = sorted({(float(m), float(c)) for m, c in zip(table["dt_measure_s"], table["dt_control_s"], strict=True)})
+    many = len(pairs) > 6  # the legend goes beside the axes, where it hides no line
+    figure = Figure(figsize=(11.0 if many else 8.0, 5.4), layout="constrained")
     FigureCanvasAgg(figure)
     axis = figure.subplots()
-    pairs = sorted({(float(m), float(c)) for m, c in zip(table["dt_measure_s"], table["dt_control_s"], strict=True)})
     top = horizon if np.isfinite(horizon) else np.nanmax(table["damping_time_s"])
     markers = ("o", "s", "^", "D", "v", "P", "X", "*")
     for index, (measure, control) in enumerate(pairs):
@@ -340,7 +341,10 @@ def plot_damping_table(results_dir, file_name: str = "damping_table.png") -> Pat
     axis.set_ylabel("damping time [s]")
     axis.set_ylim(bottom=0.0)
     axis.grid(True, lw=0.4, alpha=0.6)
-    axis.legend(fontsize="x-small" if len(pairs) > 6 else "small", ncol=2 if len(pairs) > 6 else 1)
+    if many:
+        axis.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    else:
+        axis.legend(fontsize="small")
     threshold = _threshold(study)
     axis.set_title(
         f"Damping time of B-dot detumbling to |ω| < {threshold:g} °/s" if threshold else "Damping time",
