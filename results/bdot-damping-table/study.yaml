@@ -4,7 +4,7 @@
 name: bdot-damping-table
 kind: bdot
 description: |
-  Damping time of B-dot detumbling, SamSat-QB50 at 400 km, IGRF, 10 ... 90 deg/s about body z, dt_measure x dt_control grid, four orbits per case.
+  Damping time of B-dot detumbling, SamSat-QB50 at 400 km, IGRF, 10, 40 and 90 deg/s about random axes, 17 cyclograms (a dt_measure x dt_control grid and the paper's five), 30 realisations per cell, 50000 s.
 confirm_large_run: false
 spacecraft:
   preset: samsat-qb50
@@ -37,7 +37,7 @@ initial:
     law: tumbling
     frame: inertial
     magnitude_deg_s: 10.0
-    direction: fixed
+    direction: random
     axis:
       x: 0.0
       y: 0.0
@@ -77,275 +77,104 @@ rods:
   remanence_T: null
   saturation_T: null
 simulation:
-  horizon_s: 21600.0
+  horizon_s: 50000.0
   max_step_s: 0.05
-  output_step_s: 300.0
+  output_step_s: 1000.0
 montecarlo:
-  realisations: 1
+  realisations: 30
   seed: 1
   chunk_size: null
 detumbling:
   rate_threshold_deg_s: 2.0
   spin_up_margin_deg_s: 0.0
 cases:
-- label: ω0 = 10 °/s, Δm = 0.5 s, Δctr = 0.5 s
-- label: ω0 = 10 °/s, Δm = 0.5 s, Δctr = 1 s
-  control:
-    bdot:
-      dt_control_s: 1.0
-- label: ω0 = 10 °/s, Δm = 0.5 s, Δctr = 2 s
-  control:
-    bdot:
-      dt_control_s: 2.0
-- label: ω0 = 10 °/s, Δm = 0.5 s, Δctr = 5 s
-  control:
-    bdot:
-      dt_control_s: 5.0
-- label: ω0 = 10 °/s, Δm = 1 s, Δctr = 0.5 s
-  control:
-    bdot:
-      dt_measure_s: 1.0
-- label: ω0 = 10 °/s, Δm = 1 s, Δctr = 1 s
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 1.0
-- label: ω0 = 10 °/s, Δm = 1 s, Δctr = 2 s
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 2.0
-- label: ω0 = 10 °/s, Δm = 1 s, Δctr = 5 s
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 5.0
-- label: ω0 = 10 °/s, Δm = 3 s, Δctr = 0.5 s
-  control:
-    bdot:
-      dt_measure_s: 3.0
-- label: ω0 = 10 °/s, Δm = 3 s, Δctr = 1 s
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 1.0
-- label: ω0 = 10 °/s, Δm = 3 s, Δctr = 2 s
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 2.0
-- label: ω0 = 10 °/s, Δm = 3 s, Δctr = 5 s
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 5.0
-- label: ω0 = 20 °/s, Δm = 0.5 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-- label: ω0 = 20 °/s, Δm = 0.5 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-  control:
-    bdot:
-      dt_control_s: 1.0
-- label: ω0 = 20 °/s, Δm = 0.5 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-  control:
-    bdot:
-      dt_control_s: 2.0
-- label: ω0 = 20 °/s, Δm = 0.5 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-  control:
-    bdot:
-      dt_control_s: 5.0
-- label: ω0 = 20 °/s, Δm = 1 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-- label: ω0 = 20 °/s, Δm = 1 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 1.0
-- label: ω0 = 20 °/s, Δm = 1 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 2.0
-- label: ω0 = 20 °/s, Δm = 1 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 5.0
-- label: ω0 = 20 °/s, Δm = 3 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-- label: ω0 = 20 °/s, Δm = 3 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 1.0
-- label: ω0 = 20 °/s, Δm = 3 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 2.0
-- label: ω0 = 20 °/s, Δm = 3 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 20.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 5.0
-- label: ω0 = 30 °/s, Δm = 0.5 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-- label: ω0 = 30 °/s, Δm = 0.5 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-  control:
-    bdot:
-      dt_control_s: 1.0
-- label: ω0 = 30 °/s, Δm = 0.5 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-  control:
-    bdot:
-      dt_control_s: 2.0
-- label: ω0 = 30 °/s, Δm = 0.5 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-  control:
-    bdot:
-      dt_control_s: 5.0
-- label: ω0 = 30 °/s, Δm = 1 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-- label: ω0 = 30 °/s, Δm = 1 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 1.0
-- label: ω0 = 30 °/s, Δm = 1 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 2.0
-- label: ω0 = 30 °/s, Δm = 1 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 5.0
-- label: ω0 = 30 °/s, Δm = 3 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-- label: ω0 = 30 °/s, Δm = 3 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 1.0
-- label: ω0 = 30 °/s, Δm = 3 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 2.0
-- label: ω0 = 30 °/s, Δm = 3 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 30.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 5.0
-- label: ω0 = 40 °/s, Δm = 0.5 s, Δctr = 0.5 s
+- label: (0.5 s, 0.5 s), ω0 = 10 °/s
+- label: (0.5 s, 0.5 s), ω0 = 40 °/s
   initial:
     rates:
       magnitude_deg_s: 40.0
-- label: ω0 = 40 °/s, Δm = 0.5 s, Δctr = 1 s
+- label: (0.5 s, 0.5 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+- label: (0.5 s, 1 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_control_s: 1.0
+- label: (0.5 s, 1 s), ω0 = 40 °/s
   initial:
     rates:
       magnitude_deg_s: 40.0
   control:
     bdot:
       dt_control_s: 1.0
-- label: ω0 = 40 °/s, Δm = 0.5 s, Δctr = 2 s
+- label: (0.5 s, 1 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_control_s: 1.0
+- label: (0.5 s, 2 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_control_s: 2.0
+- label: (0.5 s, 2 s), ω0 = 40 °/s
   initial:
     rates:
       magnitude_deg_s: 40.0
   control:
     bdot:
       dt_control_s: 2.0
-- label: ω0 = 40 °/s, Δm = 0.5 s, Δctr = 5 s
+- label: (0.5 s, 2 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_control_s: 2.0
+- label: (0.5 s, 5 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_control_s: 5.0
+- label: (0.5 s, 5 s), ω0 = 40 °/s
   initial:
     rates:
       magnitude_deg_s: 40.0
   control:
     bdot:
       dt_control_s: 5.0
-- label: ω0 = 40 °/s, Δm = 1 s, Δctr = 0.5 s
+- label: (0.5 s, 5 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_control_s: 5.0
+- label: (1 s, 0.5 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 1.0
+- label: (1 s, 0.5 s), ω0 = 40 °/s
   initial:
     rates:
       magnitude_deg_s: 40.0
   control:
     bdot:
       dt_measure_s: 1.0
-- label: ω0 = 40 °/s, Δm = 1 s, Δctr = 1 s
+- label: (1 s, 0.5 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 1.0
+- label: (1 s, 1 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 1.0
+      dt_control_s: 1.0
+- label: (1 s, 1 s), ω0 = 40 °/s
   initial:
     rates:
       magnitude_deg_s: 40.0
@@ -353,7 +182,20 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 1.0
-- label: ω0 = 40 °/s, Δm = 1 s, Δctr = 2 s
+- label: (1 s, 1 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 1.0
+      dt_control_s: 1.0
+- label: (1 s, 2 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 1.0
+      dt_control_s: 2.0
+- label: (1 s, 2 s), ω0 = 40 °/s
   initial:
     rates:
       magnitude_deg_s: 40.0
@@ -361,7 +203,20 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 2.0
-- label: ω0 = 40 °/s, Δm = 1 s, Δctr = 5 s
+- label: (1 s, 2 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 1.0
+      dt_control_s: 2.0
+- label: (1 s, 5 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 1.0
+      dt_control_s: 5.0
+- label: (1 s, 5 s), ω0 = 40 °/s
   initial:
     rates:
       magnitude_deg_s: 40.0
@@ -369,14 +224,38 @@ cases:
     bdot:
       dt_measure_s: 1.0
       dt_control_s: 5.0
-- label: ω0 = 40 °/s, Δm = 3 s, Δctr = 0.5 s
+- label: (1 s, 5 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 1.0
+      dt_control_s: 5.0
+- label: (3 s, 0.5 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 3.0
+- label: (3 s, 0.5 s), ω0 = 40 °/s
   initial:
     rates:
       magnitude_deg_s: 40.0
   control:
     bdot:
       dt_measure_s: 3.0
-- label: ω0 = 40 °/s, Δm = 3 s, Δctr = 1 s
+- label: (3 s, 0.5 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 3.0
+- label: (3 s, 1 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 3.0
+      dt_control_s: 1.0
+- label: (3 s, 1 s), ω0 = 40 °/s
   initial:
     rates:
       magnitude_deg_s: 40.0
@@ -384,7 +263,20 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 1.0
-- label: ω0 = 40 °/s, Δm = 3 s, Δctr = 2 s
+- label: (3 s, 1 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 3.0
+      dt_control_s: 1.0
+- label: (3 s, 2 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 3.0
+      dt_control_s: 2.0
+- label: (3 s, 2 s), ω0 = 40 °/s
   initial:
     rates:
       magnitude_deg_s: 40.0
@@ -392,7 +284,20 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 2.0
-- label: ω0 = 40 °/s, Δm = 3 s, Δctr = 5 s
+- label: (3 s, 2 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 3.0
+      dt_control_s: 2.0
+- label: (3 s, 5 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 3.0
+      dt_control_s: 5.0
+- label: (3 s, 5 s), ω0 = 40 °/s
   initial:
     rates:
       magnitude_deg_s: 40.0
@@ -400,434 +305,7 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 5.0
-- label: ω0 = 50 °/s, Δm = 0.5 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 50.0
-- label: ω0 = 50 °/s, Δm = 0.5 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 50.0
-  control:
-    bdot:
-      dt_control_s: 1.0
-- label: ω0 = 50 °/s, Δm = 0.5 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 50.0
-  control:
-    bdot:
-      dt_control_s: 2.0
-- label: ω0 = 50 °/s, Δm = 0.5 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 50.0
-  control:
-    bdot:
-      dt_control_s: 5.0
-- label: ω0 = 50 °/s, Δm = 1 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 50.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-- label: ω0 = 50 °/s, Δm = 1 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 50.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 1.0
-- label: ω0 = 50 °/s, Δm = 1 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 50.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 2.0
-- label: ω0 = 50 °/s, Δm = 1 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 50.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 5.0
-- label: ω0 = 50 °/s, Δm = 3 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 50.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-- label: ω0 = 50 °/s, Δm = 3 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 50.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 1.0
-- label: ω0 = 50 °/s, Δm = 3 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 50.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 2.0
-- label: ω0 = 50 °/s, Δm = 3 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 50.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 5.0
-- label: ω0 = 60 °/s, Δm = 0.5 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 60.0
-- label: ω0 = 60 °/s, Δm = 0.5 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 60.0
-  control:
-    bdot:
-      dt_control_s: 1.0
-- label: ω0 = 60 °/s, Δm = 0.5 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 60.0
-  control:
-    bdot:
-      dt_control_s: 2.0
-- label: ω0 = 60 °/s, Δm = 0.5 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 60.0
-  control:
-    bdot:
-      dt_control_s: 5.0
-- label: ω0 = 60 °/s, Δm = 1 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 60.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-- label: ω0 = 60 °/s, Δm = 1 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 60.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 1.0
-- label: ω0 = 60 °/s, Δm = 1 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 60.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 2.0
-- label: ω0 = 60 °/s, Δm = 1 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 60.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 5.0
-- label: ω0 = 60 °/s, Δm = 3 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 60.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-- label: ω0 = 60 °/s, Δm = 3 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 60.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 1.0
-- label: ω0 = 60 °/s, Δm = 3 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 60.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 2.0
-- label: ω0 = 60 °/s, Δm = 3 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 60.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 5.0
-- label: ω0 = 70 °/s, Δm = 0.5 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 70.0
-- label: ω0 = 70 °/s, Δm = 0.5 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 70.0
-  control:
-    bdot:
-      dt_control_s: 1.0
-- label: ω0 = 70 °/s, Δm = 0.5 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 70.0
-  control:
-    bdot:
-      dt_control_s: 2.0
-- label: ω0 = 70 °/s, Δm = 0.5 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 70.0
-  control:
-    bdot:
-      dt_control_s: 5.0
-- label: ω0 = 70 °/s, Δm = 1 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 70.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-- label: ω0 = 70 °/s, Δm = 1 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 70.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 1.0
-- label: ω0 = 70 °/s, Δm = 1 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 70.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 2.0
-- label: ω0 = 70 °/s, Δm = 1 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 70.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 5.0
-- label: ω0 = 70 °/s, Δm = 3 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 70.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-- label: ω0 = 70 °/s, Δm = 3 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 70.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 1.0
-- label: ω0 = 70 °/s, Δm = 3 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 70.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 2.0
-- label: ω0 = 70 °/s, Δm = 3 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 70.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 5.0
-- label: ω0 = 80 °/s, Δm = 0.5 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 80.0
-- label: ω0 = 80 °/s, Δm = 0.5 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 80.0
-  control:
-    bdot:
-      dt_control_s: 1.0
-- label: ω0 = 80 °/s, Δm = 0.5 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 80.0
-  control:
-    bdot:
-      dt_control_s: 2.0
-- label: ω0 = 80 °/s, Δm = 0.5 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 80.0
-  control:
-    bdot:
-      dt_control_s: 5.0
-- label: ω0 = 80 °/s, Δm = 1 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 80.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-- label: ω0 = 80 °/s, Δm = 1 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 80.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 1.0
-- label: ω0 = 80 °/s, Δm = 1 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 80.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 2.0
-- label: ω0 = 80 °/s, Δm = 1 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 80.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 5.0
-- label: ω0 = 80 °/s, Δm = 3 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 80.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-- label: ω0 = 80 °/s, Δm = 3 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 80.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 1.0
-- label: ω0 = 80 °/s, Δm = 3 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 80.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 2.0
-- label: ω0 = 80 °/s, Δm = 3 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 80.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 5.0
-- label: ω0 = 90 °/s, Δm = 0.5 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-- label: ω0 = 90 °/s, Δm = 0.5 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-  control:
-    bdot:
-      dt_control_s: 1.0
-- label: ω0 = 90 °/s, Δm = 0.5 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-  control:
-    bdot:
-      dt_control_s: 2.0
-- label: ω0 = 90 °/s, Δm = 0.5 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-  control:
-    bdot:
-      dt_control_s: 5.0
-- label: ω0 = 90 °/s, Δm = 1 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-- label: ω0 = 90 °/s, Δm = 1 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 1.0
-- label: ω0 = 90 °/s, Δm = 1 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 2.0
-- label: ω0 = 90 °/s, Δm = 1 s, Δctr = 5 s
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-  control:
-    bdot:
-      dt_measure_s: 1.0
-      dt_control_s: 5.0
-- label: ω0 = 90 °/s, Δm = 3 s, Δctr = 0.5 s
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-- label: ω0 = 90 °/s, Δm = 3 s, Δctr = 1 s
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 1.0
-- label: ω0 = 90 °/s, Δm = 3 s, Δctr = 2 s
-  initial:
-    rates:
-      magnitude_deg_s: 90.0
-  control:
-    bdot:
-      dt_measure_s: 3.0
-      dt_control_s: 2.0
-- label: ω0 = 90 °/s, Δm = 3 s, Δctr = 5 s
+- label: (3 s, 5 s), ω0 = 90 °/s
   initial:
     rates:
       magnitude_deg_s: 90.0
@@ -835,3 +313,108 @@ cases:
     bdot:
       dt_measure_s: 3.0
       dt_control_s: 5.0
+- label: (1.5 s, 1 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 1.5
+      dt_control_s: 1.0
+- label: (1.5 s, 1 s), ω0 = 40 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 40.0
+  control:
+    bdot:
+      dt_measure_s: 1.5
+      dt_control_s: 1.0
+- label: (1.5 s, 1 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 1.5
+      dt_control_s: 1.0
+- label: (2 s, 1.5 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 2.0
+      dt_control_s: 1.5
+- label: (2 s, 1.5 s), ω0 = 40 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 40.0
+  control:
+    bdot:
+      dt_measure_s: 2.0
+      dt_control_s: 1.5
+- label: (2 s, 1.5 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 2.0
+      dt_control_s: 1.5
+- label: (2 s, 2 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 2.0
+      dt_control_s: 2.0
+- label: (2 s, 2 s), ω0 = 40 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 40.0
+  control:
+    bdot:
+      dt_measure_s: 2.0
+      dt_control_s: 2.0
+- label: (2 s, 2 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 2.0
+      dt_control_s: 2.0
+- label: (2 s, 3 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 2.0
+      dt_control_s: 3.0
+- label: (2 s, 3 s), ω0 = 40 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 40.0
+  control:
+    bdot:
+      dt_measure_s: 2.0
+      dt_control_s: 3.0
+- label: (2 s, 3 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 2.0
+      dt_control_s: 3.0
+- label: (3 s, 4 s), ω0 = 10 °/s
+  control:
+    bdot:
+      dt_measure_s: 3.0
+      dt_control_s: 4.0
+- label: (3 s, 4 s), ω0 = 40 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 40.0
+  control:
+    bdot:
+      dt_measure_s: 3.0
+      dt_control_s: 4.0
+- label: (3 s, 4 s), ω0 = 90 °/s
+  initial:
+    rates:
+      magnitude_deg_s: 90.0
+  control:
+    bdot:
+      dt_measure_s: 3.0
+      dt_control_s: 4.0
