@@ -8,9 +8,9 @@ at the rate ω. The rates from ω_th to ω0 are cut into M geometric bands ``[e_
 ``e_j = ω_th (ω0/ω_th)^{j/M}``; at each band's geometric mean ω_j, N common-random-number realisations
 (random tumble axes from the study's tip-off law, scaled to |ω| = ω_j; random window starts along the
 orbit; the sensor noise below) run the full closed loop (:func:`aerostab.detumbling.simulate_detumbling`)
-for a window W, and
+over a window ``W_j = min(W, 8 turns of the tumble at ω_j)`` (``window_turns``), and
 
-    a_j = (2/W²) · mean_i ∫_0^W (ω_j − |ω_i(t)|) dt      (exact for a constant deceleration),
+    a_j = (2/W_j²) · mean_i ∫_0^{W_j} (ω_j − |ω_i(t)|) dt      (exact for a constant deceleration),
     t̂_d = Σ_j (e_{j+1} − e_j) / a_j⁺,   a⁺ = (a + sqrt(a² + 4ε²))/2,  ε_j = (e_{j+1} − e_j)/H,
 
 H the verification horizon: ``a⁺ → a`` for ``a ≫ ε``, a band the loop cannot cross (a = 0) costs H, and a
@@ -29,7 +29,10 @@ gradient (−0.10, −0.41, −0.065) per (s, s, decade) against central differe
 steps 0.1: (0.11, −0.14, −0.058), and a per-realisation spread of 4 per s. Over W = 300 s (64
 realisations) the two agree within the sample error: (0.0183, −0.0202, −0.0075) against (0.0186,
 −0.0198, −0.0078). Short windows keep the pathwise gradient equal to the gradient of the mean; the
-bands carry the long time scale.
+bands carry the long time scale. What decorrelates is the tumble's phase, so the window is capped at a
+number of turns: over 300 s at 63 °/s (52 turns) the descent from the best screened point at 90 °/s went
+uphill for good (t̂_d 8700 → 220000 s); with 8 turns (46 s) its steps after the first go down the
+estimate again (``docs/cyclogram-synthesis.md`` has the runs).
 
 **Variables** (:data:`VARIABLE_KEYS`): Δm [s], Δctr [s] and log10 of the gain k [A·m²·s/T], scaled to
 u ∈ [0, 1] by their bounds and minimised by :func:`aerostab.design.bounded.minimise` (optax, bounds held;
