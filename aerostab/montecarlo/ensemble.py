@@ -38,6 +38,13 @@ study's values by dotted key, when given as a mapping) and a hash of model, disp
 and integrator. ``resume=True`` loads the finished chunks and computes only the others; a manifest
 that does not match is refused, naming what differs.
 
+Executors. The chunks still to compute go to an ``executor`` (:class:`ChunkExecutor`): it gets
+the run's :class:`ChunkJob` (everything a chunk needs but its indices) and the :class:`Chunk` list,
+and yields each chunk's results as it finishes, in any order. The default, :class:`InProcess`, runs
+them one after the other on this process's mesh, exactly as before; :mod:`aerostab.cluster` runs
+them as tasks on a Dask cluster. The driver stores every chunk as it arrives (the arrays, the
+checkpoint file, the progress bar), so the results do not depend on the executor or the order.
+
 Failures. A realisation whose state becomes non-finite (e.g. an orbit decaying out of the
 atmosphere's altitude range) has ``failed = True`` and NaN α_max; it stays in the arrays, is
 counted in :attr:`EnsembleResult.n_failed`, shown on the progress bar and reported by a
@@ -48,7 +55,7 @@ import dataclasses
 import sys
 import time
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
@@ -328,6 +335,55 @@ def _run_lanes(placed: _Placed, indices: np.ndarray, lanes: int, horizon_s, inte
     return {name: np.asarray(outputs[name])[:count].astype(dtype) for name, (_, dtype) in FIELDS.items()}
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class ChunkJob:
+    """What every chunk of a run computes with, besides its indices (picklable: an executor ships it
+    to its workers once per run). ``chunk_size`` is the run's; each executor chooses its own lane
+    count from it (:func:`lanes_per_chunk` of its devices), which changes no result."""
+
+    model: AttitudeModel
+    tip_off: TipOff
+    seed: int
+    chunk_size: int
+    horizon_s: float
+    integrator: Integrator
+
+
+class Chunk(NamedTuple):
+    """A chunk to compute: positions ``start … stop − 1`` of the schedule, realisations ``indices``."""
+
+    start: int
+    stop: int
+    indices: np.ndarray
+
+
+def run_job_chunk(placed: _Placed, job: ChunkJob, indices: np.ndarray, lanes: int) -> dict[str, np.ndarray]:
+    """The results of one chunk of ``job`` (numpy arrays of :data:`FIELDS`), on ``placed``'s mesh."""
+    return _run_lanes(placed, indices, lanes, job.horizon_s, job.integrator)
+
+
+class ChunkExecutor:
+    """What runs a run's chunks: ``map_chunks(job, chunks)`` yields ``(chunk, arrays)`` for every
+    :class:`Chunk` of ``chunks`` as it finishes (any order; ``arrays`` as :func:`run_job_chunk`
+    returns them). Closing the iterator early (an error, Ctrl-C) stops the chunks not yet yielded."""
+
+    def map_chunks(self, job: ChunkJob, chunks: Sequence[Chunk]) -> Iterator[tuple[Chunk, dict[str, np.ndarray]]]:
+        raise NotImplementedError
+
+
+class InProcess(ChunkExecutor):
+    """The chunks one after the other in this process, sharded over ``mesh`` (the default executor)."""
+
+    def __init__(self, mesh: Mesh):
+        self.mesh = mesh
+
+    def map_chunks(self, job, chunks):
+        placed = place(job.model, job.tip_off, job.seed, self.mesh)
+        lanes = lanes_per_chunk(job.chunk_size, int(self.mesh.devices.size))
+        for chunk in chunks:
+            yield chunk, _run_lanes(placed, chunk.indices, lanes, job.horizon_s, job.integrator)
+
+
 def _allocate(n: int) -> dict[str, np.ndarray]:
     return {name: np.empty((n, *shape), dtype=dtype) for name, (shape, dtype) in FIELDS.items()}
 
@@ -475,6 +531,7 @@ def run_ensemble(
     progress: bool | None = True,
     devices: Sequence | None = None,
     on_chunk: Callable[[int, int], None] | None = None,
+    executor: ChunkExecutor | None = None,
 ) -> EnsembleResult:
     """Run realisations ``0 … n_realisations − 1`` of the tip-off dispersion ``tip_off``.
 
@@ -497,6 +554,9 @@ def run_ensemble(
         progress: tqdm bar over the chunks on stderr (``None``: only on a terminal).
         devices: devices to shard the chunks over (default: all local devices).
         on_chunk: called with ``(start, stop)`` after each computed chunk is stored.
+        executor: runs the chunks still to compute (:class:`ChunkExecutor`, e.g. a cluster of
+            :mod:`aerostab.cluster`); default :class:`InProcess` on ``devices``. Results do not
+            depend on it.
 
     Returns:
         :class:`EnsembleResult` with every realisation, failed ones flagged (a
@@ -519,8 +579,6 @@ def run_ensemble(
         manifest = _manifest(model, tip_off, seed, n, chunk, horizon_s, integrator, fingerprint)
         chunk = int(prepare_checkpoints(directory, manifest, resume, chosen)["chunk_size"])
 
-    lanes = lanes_per_chunk(chunk, n_devices)
-    placed = place(model, tip_off, seed, mesh)
     out = _allocate(n)
     computed, loaded = [], []
     order = schedule(tip_off, seed, n, chunk)
@@ -539,19 +597,26 @@ def run_ensemble(
     ) as bar:
         n_failed = sum(int(np.count_nonzero(out["failed"][order[a:b]])) for a, b in loaded)
         bar.set_postfix(failed=n_failed, refresh=False)
-        for start, stop in todo:
-            indices = order[start:stop]
-            part = _run_lanes(placed, indices, lanes, horizon_s, integrator)
-            if directory is not None:
-                save_chunk(directory, start, stop, indices, part)
-            for name, values in part.items():
-                out[name][indices] = values
-            computed.append((start, stop))
-            n_failed += int(np.count_nonzero(part["failed"]))
-            bar.set_postfix(failed=n_failed, refresh=False)
-            bar.update(1)
-            if on_chunk is not None:
-                on_chunk(start, stop)
+        job = ChunkJob(model, tip_off, int(seed), chunk, float(horizon_s), integrator)
+        chunks = [Chunk(start, stop, order[start:stop]) for start, stop in todo]
+        finishing = (executor or InProcess(mesh)).map_chunks(job, chunks)
+        try:
+            for (start, stop, indices), part in finishing:
+                if directory is not None:
+                    save_chunk(directory, start, stop, indices, part)
+                for name, values in part.items():
+                    out[name][indices] = values
+                computed.append((start, stop))
+                n_failed += int(np.count_nonzero(part["failed"]))
+                bar.set_postfix(failed=n_failed, refresh=False)
+                bar.update(1)
+                if on_chunk is not None:
+                    on_chunk(start, stop)
+        finally:  # an error or Ctrl-C here: the executor stops the chunks not yet done
+            getattr(finishing, "close", lambda: None)()
+        if len(computed) != len(chunks):  # an executor that lost chunks must not leave rows unset
+            missing = sorted(set(todo) - set(computed))
+            raise RuntimeError(f"the executor returned {len(computed)} of {len(chunks)} chunks; missing {missing[:5]}")
 
     result = EnsembleResult(
         **out,
