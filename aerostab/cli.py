@@ -27,6 +27,7 @@ calling process already configured is left alone.
 """
 
 import argparse
+import contextlib
 import os
 import signal
 import sys
@@ -38,11 +39,13 @@ CACHE_ENV = "AEROSTAB_JAX_CACHE_DIR"
 FALLBACK_VERSION = "0.1.0"
 
 
-def configure_jax() -> None:
+def configure_jax(cpu_devices: int | None = None) -> None:
     """64-bit floats, the CPU backend's settings and the persistent compilation cache (before any array exists).
 
     The CPU settings (:func:`aerostab.compilation.configure_cpu_backend`): XLA's multi-output
-    fusion, and one CPU device per core, over which the Monte Carlo ensemble shards its chunks.
+    fusion, and one CPU device per core (or ``cpu_devices``: a worker of a local cluster takes its
+    share of the cores), over which the Monte Carlo ensemble shards its chunks. The workers of
+    ``--cluster`` call this too, before their first JAX operation (:mod:`aerostab.cluster`).
     """
     import jax
 
@@ -50,7 +53,7 @@ def configure_jax() -> None:
     from aerostab.precision import enable_x64
 
     enable_x64()
-    configure_cpu_backend()
+    configure_cpu_backend(cpu_devices)
     if jax.config.jax_compilation_cache_dir is not None:
         return
     cache_dir = os.environ.get(CACHE_ENV, os.path.join(os.path.expanduser("~"), ".cache", "aerostab", "jax"))
@@ -101,6 +104,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="continue an interrupted Monte Carlo run from its checkpoint (.<name>.checkpoint beside --out; "
         "with that checkpoint there, an earlier results folder is replaced as with --overwrite)",
     )
+    run.add_argument(
+        "--cluster",
+        metavar="ADDRESS|local:N",
+        help="run the Monte Carlo chunks as tasks of a Dask cluster: local:N starts N worker processes here "
+        "(shut down at the end), ADDRESS (tcp://HOST:PORT) uses a running scheduler's workers; same results, "
+        "bit for bit (needs aerostab[cluster])",
+    )
     progress = run.add_mutually_exclusive_group()
     progress.add_argument("--progress", dest="progress", action="store_true", default=None, help="always show progress")
     progress.add_argument("--no-progress", dest="progress", action="store_false", help="never show progress")
@@ -136,9 +146,25 @@ def _format_scalar(value) -> str:
     return repr(value) if isinstance(value, str) else str(value)
 
 
-def _command_run(args, argv) -> int:
-    from aerostab.study import run_study
+def _open_cluster(text):
+    """The executor of ``--cluster`` (started on first use), or None; a bad value is an option error (exit 2)."""
+    if text is None:
+        return contextlib.nullcontext()
+    from aerostab.cluster import ClusterOptionError, open_cluster
+    from aerostab.study.errors import StudyError
 
+    try:
+        return open_cluster(text)
+    except ClusterOptionError as error:
+        raise StudyError([str(error)]) from None
+
+
+def _command_run(args, argv) -> int:
+    from aerostab.cluster.options import ClusterConnectionError
+    from aerostab.study import run_study
+    from aerostab.study.errors import StudyError
+
+    cluster = _open_cluster(args.cluster)
     previous = signal.getsignal(signal.SIGTERM)
 
     def _terminate(signum, frame):  # unwind, so that the partial results folder is removed
@@ -147,16 +173,26 @@ def _command_run(args, argv) -> int:
     if previous in (signal.SIG_DFL, None):
         signal.signal(signal.SIGTERM, _terminate)
     try:
-        run = run_study(
-            args.study,
-            out=args.out,
-            overrides=args.overrides,
-            resume=args.resume,
-            overwrite=args.overwrite,
-            progress=args.progress,
-            command_line=["aerostab", *argv],
-            before_run=configure_jax,  # once the study and --out passed: a refusal costs no JAX start-up
-        )
+        with cluster as executor:  # a local cluster is shut down at the end, on an error or Ctrl-C too
+            run = run_study(
+                args.study,
+                out=args.out,
+                overrides=args.overrides,
+                resume=args.resume,
+                overwrite=args.overwrite,
+                progress=args.progress,
+                command_line=["aerostab", *argv],
+                before_run=configure_jax,  # once the study and --out passed: a refusal costs no JAX start-up
+                executor=executor,
+            )
+            if executor is not None and not executor.started:
+                print(
+                    f"aerostab: --cluster: the {run.summary['kind']} kind ran in this process "
+                    "(the chunks of alpha_max_cdf's Monte Carlo run on a cluster)",
+                    file=sys.stderr,
+                )
+    except ClusterConnectionError as error:  # --cluster ADDRESS unreachable, or no Dask: an option error
+        raise StudyError([str(error)]) from error
     finally:
         if previous in (signal.SIG_DFL, None):
             signal.signal(signal.SIGTERM, signal.SIG_DFL)

@@ -63,6 +63,7 @@ def run_study(
     progress: bool | None = None,
     command_line=None,
     before_run=None,
+    executor=None,
 ) -> StudyRun:
     """Validate and run a study; write its results folder; return summary, arrays and folder.
 
@@ -84,6 +85,8 @@ def run_study(
         before_run: called without arguments once the study and ``out`` passed their checks,
             before JAX is imported (the CLI configures JAX there, so that a refusal costs no
             JAX start-up).
+        executor: where the Monte Carlo chunks run (``--cluster``, :func:`aerostab.cluster.open_cluster`);
+            ``None``: in this process. The results are the same bits either way.
 
     Raises:
         StudyError: the study, an option or ``out`` is wrong (nothing has been run or written).
@@ -109,7 +112,12 @@ def run_study(
     checkpoints = checkpoint_dir(final_dir)
     with ResultsFolder(final_dir, overwrite=check.overwrite, label=check.label) as folder:
         context = RunContext(
-            out_dir=folder.path, final_dir=final_dir, checkpoint_dir=checkpoints, resume=resume, progress=progress
+            out_dir=folder.path,
+            final_dir=final_dir,
+            checkpoint_dir=checkpoints,
+            resume=resume,
+            progress=progress,
+            executor=executor,
         )
         outputs = study.kind.run(study.cases, context)
         for file_name, columns in outputs.tables.items():

@@ -9,7 +9,8 @@ Per case (docs/models.md#monte-carlo-conventions, #analytic-laws; paper Fig. 3):
    :class:`~aerostab.montecarlo.dispersions.MagnitudeRates`)
    in the section's frame, α0 in the fixed plane ``initial.plane_angle_deg``;
 2. :func:`aerostab.montecarlo.run_ensemble` over ``montecarlo.realisations`` realisations
-   (seed ``montecarlo.seed``, chunks of ``montecarlo.chunk_size``, checkpoints for ``--resume``);
+   (seed ``montecarlo.seed``, chunks of ``montecarlo.chunk_size``, checkpoints for ``--resume``; the
+   chunks run as tasks of ``--cluster`` when given, :mod:`aerostab.cluster`);
 3. the planar law of ``analytic.law`` for the case: ``a = m0·a_nk`` with
    ``m0 = −Δx c0 S q(H)/J_n`` (q of the circular orbit at the case altitude, atmosphere at
    rest as in the paper's analysis), ``c = 3(J_n − J_x)ω_orb²/(2J_n)`` when the
@@ -326,6 +327,7 @@ def _run_case(index, case, context: RunContext) -> dict:
         resume=context.resume,
         fingerprint=_fingerprint(study),
         progress=context.progress,
+        executor=context.executor,
     )
     failed = np.asarray(result.failed, dtype=bool)
     alpha_deg = np.where(failed, np.nan, np.rad2deg(np.asarray(result.alpha_max_rad, dtype=float)))

@@ -30,6 +30,8 @@ class RunContext:
             runner deletes it after a successful run. Kinds that checkpoint create it.
         resume: continue from ``checkpoint_dir`` instead of starting afresh.
         progress: show progress bars (tqdm on stderr; ``None``: only on a terminal).
+        executor: where the Monte Carlo chunks run (``--cluster``: an
+            :class:`~aerostab.montecarlo.ensemble.ChunkExecutor`); ``None``: in this process.
     """
 
     out_dir: Path
@@ -37,6 +39,7 @@ class RunContext:
     checkpoint_dir: Path
     resume: bool = False
     progress: bool | None = None
+    executor: Any = None
 
 
 @dataclasses.dataclass

@@ -1,0 +1,48 @@
+"""The ``--cluster`` option: ``local:N`` or the address of a running Dask scheduler (no imports of Dask or JAX)."""
+
+import dataclasses
+import re
+
+#: The forms ``--cluster`` takes, as the error message states them.
+ALLOWED_FORMS = (
+    "local:N (start N worker processes on this machine, N >= 1), "
+    "or the address of a running Dask scheduler: tcp://HOST:PORT, tls://HOST:PORT or HOST:PORT"
+)
+
+_LOCAL = re.compile(r"^local:(\d+)$")
+_ADDRESS = re.compile(r"^(?:(tcp|tls)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})$")
+
+
+class ClusterConnectionError(ConnectionError):
+    """The scheduler of ``--cluster ADDRESS`` could not be reached, a local cluster not started, or Dask is missing."""
+
+
+class ClusterOptionError(ValueError):
+    """A ``--cluster`` value that is none of :data:`ALLOWED_FORMS`; ``str`` is the one-line message."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ClusterOption:
+    """A parsed ``--cluster``: ``n_workers`` for ``local:N``, else the scheduler ``address`` (with its scheme)."""
+
+    text: str
+    n_workers: int | None = None
+    address: str | None = None
+
+    @property
+    def is_local(self) -> bool:
+        return self.n_workers is not None
+
+
+def parse_cluster_option(text: str) -> ClusterOption:
+    """``local:N`` or ``[tcp://|tls://]HOST:PORT``; anything else raises :class:`ClusterOptionError`."""
+    value = str(text).strip()
+    if match := _LOCAL.match(value):
+        n_workers = int(match.group(1))
+        if n_workers < 1:
+            raise ClusterOptionError(f"--cluster: local:N needs at least 1 worker, got {text!r}")
+        return ClusterOption(text=value, n_workers=n_workers)
+    if (match := _ADDRESS.match(value)) and 1 <= int(match.group(3)) <= 65535:
+        scheme = match.group(1) or "tcp"
+        return ClusterOption(text=value, address=f"{scheme}://{match.group(2)}:{int(match.group(3))}")
+    raise ClusterOptionError(f"--cluster: expected {ALLOWED_FORMS}; got {text!r}")

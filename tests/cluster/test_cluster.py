@@ -1,0 +1,216 @@
+"""``--cluster`` on a local Dask cluster of 2 worker processes: the same bits as one process, a killed
+worker retried, an interrupted driver resumed, one compilation per worker. The reference is always
+the same study run in this process (the single-process path), never recorded outputs.
+
+The cluster scenarios share one cluster and run in one test function: pytest-xdist's worksteal
+scheduler (the suite's ``-n auto``) may split a module's tests over its workers, and each would then
+start a cluster of its own. The study is that of tests/study/test_kind_alpha_max_cdf.py (same model,
+horizon, step and chunk size), so that its compiled programs come from the tests' persistent cache
+when that test ran first.
+"""
+
+import copy
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+import aerostab
+from aerostab import cli
+from aerostab.cluster import ALLOWED_FORMS, ClusterOptionError, open_cluster, parse_cluster_option
+from aerostab.compilation import usable_cores
+from aerostab.montecarlo import ensemble
+
+N, CHUNK = 256, 32  # 8 chunks
+STUDY = {
+    "name": "cluster-tiny",
+    "kind": "alpha_max_cdf",
+    "spacecraft": {"preset": "samsat-qb50"},
+    "orbit": {"altitude_km": 330},
+    "environment": {
+        "atmosphere": {"model": "exponential", "rho0_kg_m3": 4.0e-12, "h0_km": 380, "scale_height_km": 55},
+        "corotation": False,
+    },
+    "initial": {"alpha0_deg": 15, "rates": {"law": "normal", "three_sigma_deg_s": {"x": 0.5, "y": 2.5, "z": 2.5}}},
+    "simulation": {"horizon_s": 600, "step_s": 4.0},
+    "montecarlo": {"realisations": N, "seed": 5, "chunk_size": CHUNK},
+    "analytic": {"law": "rayleigh", "alpha_star_deg": 30},
+}
+ALL_CHUNKS = {(start, min(start + CHUNK, N)) for start in range(0, N, CHUNK)}
+TEST_CACHE = os.environ.get(
+    "AEROSTAB_TEST_JAX_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "aerostab", "jax-tests")
+)
+
+
+def samples(out_dir):
+    with np.load(out_dir / "samples.npz") as data:
+        return {name: data[name] for name in data.files}
+
+
+def assert_same_samples(got, reference, what):
+    assert sorted(got) == sorted(reference), what
+    for name, values in reference.items():
+        assert got[name].dtype == values.dtype and got[name].shape == values.shape, (what, name)
+        assert np.array_equal(got[name], values), (what, name)  # bit for bit (no NaN: no realisation fails)
+        assert got[name].tobytes() == values.tobytes(), (what, name)
+
+
+def run_on(cluster, out, **kwargs):
+    return aerostab.run_study(copy.deepcopy(STUDY), out=out, executor=cluster, **kwargs)
+
+
+def check_cli_with_an_address(cluster, reference, tmp_path, capsys):
+    """(a) ``aerostab run --cluster ADDRESS``: samples.npz equal to the single-process run's."""
+    study = tmp_path / "study.yaml"
+    study.write_text(yaml.safe_dump(STUDY, sort_keys=False), encoding="utf-8")
+    out = tmp_path / "cli"
+    status = cli.main(["run", str(study), "--out", str(out), "--no-progress", "--cluster", cluster.address])
+    assert status == 0, capsys.readouterr().err
+    assert_same_samples(samples(out), reference, "--cluster ADDRESS")
+
+
+def check_killed_worker(cluster, reference, tmp_path):
+    """(b) a worker killed (SIGKILL) while it computes a chunk: the task runs again, same bits."""
+    client = cluster.client
+    pids = cluster.worker_pids()
+
+    def slow_chunks():  # in each worker process: every chunk takes 0.5 s more, so one is surely running
+        import time
+
+        from aerostab.montecarlo import ensemble
+
+        run = ensemble.run_job_chunk
+
+        def slow(*args):
+            time.sleep(0.5)
+            return run(*args)
+
+        slow.unpatched = run
+        ensemble.run_job_chunk = slow
+
+    def unpatch():
+        from aerostab.montecarlo import ensemble
+
+        ensemble.run_job_chunk = getattr(ensemble.run_job_chunk, "unpatched", ensemble.run_job_chunk)
+
+    from aerostab.cluster.worker import running_chunks
+
+    client.run(slow_chunks)
+    outcome = {}
+
+    def run():
+        try:
+            outcome["run"] = run_on(cluster, tmp_path / "killed")
+        except BaseException as error:  # noqa: BLE001 - reported below
+            outcome["error"] = error
+
+    thread = threading.Thread(target=run)
+    thread.start()
+    killed, deadline = None, time.monotonic() + 120
+    while killed is None and thread.is_alive() and time.monotonic() < deadline:
+        busy = [address for address, chunks in client.run(running_chunks).items() if chunks]
+        if busy:
+            killed = pids[busy[0]]
+            os.kill(killed, signal.SIGKILL)  # mid-task
+        else:
+            time.sleep(0.02)
+    thread.join(timeout=300)
+    assert killed is not None, "no worker was seen computing a chunk"
+    assert "error" not in outcome, outcome.get("error")
+    assert_same_samples(samples(outcome["run"].out_dir), reference, "a killed worker")
+    client.wait_for_workers(2, timeout=120)
+    assert killed not in cluster.worker_pids().values()  # its nanny started a new process
+    client.run(unpatch)
+
+
+def check_resume(cluster, reference, tmp_path, monkeypatch):
+    """(c) the driver interrupted after two stored chunks; ``resume`` computes only the others, same bits."""
+    out = tmp_path / "resumed"
+    checkpoint = tmp_path / ".resumed.checkpoint" / "0"
+    save_chunk, saved = ensemble.save_chunk, []
+
+    def interrupt_after_two(directory, start, stop, indices, arrays):
+        if len(saved) == 2:
+            raise KeyboardInterrupt  # the driver stops as on Ctrl-C
+        save_chunk(directory, start, stop, indices, arrays)
+        saved.append((start, stop))
+
+    with monkeypatch.context() as patch:
+        patch.setattr(ensemble, "save_chunk", interrupt_after_two)
+        with pytest.raises(KeyboardInterrupt):
+            run_on(cluster, out)
+    assert not out.exists()
+    on_disk = {tuple(int(x) for x in p.stem.split("_")[1:]) for p in checkpoint.glob("chunk_*.npz")}
+    assert on_disk == set(saved) and len(on_disk) == 2
+
+    before = len(cluster.tasks)
+    resumed = run_on(cluster, out, resume=True)
+    computed = [(start, stop) for start, stop, _ in cluster.tasks[before:]]
+    assert sorted(computed) == sorted(ALL_CHUNKS - on_disk)  # only the missing ones, each once
+    assert_same_samples(samples(resumed.out_dir), reference, "--resume")
+
+
+def check_compiles_once(cluster, tmp_path):
+    """(d) in a run on warm workers no task traces or compiles (the program of that shape is kept)."""
+    before = len(cluster.tasks)
+    run_on(cluster, tmp_path / "warm")
+    tasks = cluster.tasks[before:]
+    assert len(tasks) == len(ALL_CHUNKS)
+    assert {stats["devices"] for _, _, stats in tasks} == {max(1, usable_cores() // 2)}  # each its share
+    by_worker = {}
+    for _, _, stats in tasks:
+        by_worker.setdefault(stats["pid"], []).append(stats["compile_events"])
+    assert all(count == 0 for events in by_worker.values() for count in events), by_worker
+
+
+def test_cluster_runs_give_the_bits_of_one_process(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("distributed")
+    reference = samples(aerostab.run_study(copy.deepcopy(STUDY), out=tmp_path / "reference").out_dir)
+    assert not reference["failed"].any() and np.isfinite(reference["alpha_max_deg"]).all()
+    monkeypatch.setenv("AEROSTAB_JAX_CACHE_DIR", TEST_CACHE)  # the workers inherit it: the tests' cache
+    with open_cluster("local:2") as cluster:
+        cluster.client.wait_for_workers(2, timeout=120)
+        check_cli_with_an_address(cluster, reference, tmp_path, capsys)
+        check_killed_worker(cluster, reference, tmp_path)
+        check_resume(cluster, reference, tmp_path, monkeypatch)
+        check_compiles_once(cluster, tmp_path)
+    assert not cluster.started
+
+
+# ------------------------------------------------------------------------------------------------
+# The option itself (no cluster)
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("local:2", (2, None)),
+        ("local:1", (1, None)),
+        ("tcp://10.0.0.5:8786", (None, "tcp://10.0.0.5:8786")),
+        ("scheduler.example:8786", (None, "tcp://scheduler.example:8786")),
+        ("tls://[::1]:8786", (None, "tls://[::1]:8786")),
+    ],
+)
+def test_cluster_option_forms(text, expected):
+    option = parse_cluster_option(text)
+    assert (option.n_workers, option.address) == expected
+
+
+@pytest.mark.parametrize("text", ["local:0", "local:x", "local", "host", "tcp://host", "host:0", "host:70000", ""])
+def test_bad_cluster_option_is_refused(text):
+    with pytest.raises(ClusterOptionError, match="--cluster"):
+        parse_cluster_option(text)
+
+
+def test_cli_bad_cluster_exits_2_naming_the_option_before_running(tmp_path, capsys):
+    study = tmp_path / "study.yaml"
+    study.write_text(yaml.safe_dump(STUDY, sort_keys=False), encoding="utf-8")
+    out = tmp_path / "out"
+    assert cli.main(["run", str(study), "--out", str(out), "--cluster", "local:zero"]) == 2
+    err = capsys.readouterr().err
+    assert "--cluster" in err and ALLOWED_FORMS in err and "'local:zero'" in err
+    assert "nothing was run" in err and not out.exists()
