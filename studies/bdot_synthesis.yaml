@@ -81,18 +81,18 @@ bdot_synthesis:
     learning_rate: 0.1
     learning_rate_decay: 0.9
     iterations: 15
-# grid_best: the best of the 17 cyclograms (bdot_damping_table.yaml's 12 and bdot_paper_table.yaml's 5) in the
-# set-up above, 30 realisations each (seed 1), 50000 s, run through `aerostab run` (kind bdot) on 2026-12-22.
+# grid_best: the fastest of the 17 cyclograms of bdot_damping_table.yaml (the same set-up, 30 realisations each,
+# seed 1, 50000 s) at each rate, from results/bdot-damping-table/summary.json ("recommended").
 cases:
   - label: "10 deg/s"
     initial.rates.magnitude_deg_s: 10
     bdot_synthesis.grid_best: {dt_measure_s: 2.0, dt_control_s: 3.0, damping_time_s: 1782, damping_q05_s: 797,
-                               damping_q95_s: 2573, source: "the 17-cyclogram grid at 10, 40, 90 deg/s, seed 1"}
+                               damping_q95_s: 2573, source: "results/bdot-damping-table"}
   - label: "40 deg/s"
     initial.rates.magnitude_deg_s: 40
     bdot_synthesis.grid_best: {dt_measure_s: 2.0, dt_control_s: 2.0, damping_time_s: 5598, damping_q05_s: 3193,
-                               damping_q95_s: 7391, source: "the 17-cyclogram grid at 10, 40, 90 deg/s, seed 1"}
+                               damping_q95_s: 7391, source: "results/bdot-damping-table"}
   - label: "90 deg/s"
     initial.rates.magnitude_deg_s: 90
     bdot_synthesis.grid_best: {dt_measure_s: 1.0, dt_control_s: 1.0, damping_time_s: 15266, damping_q05_s: 7487,
-                               damping_q95_s: 18074, source: "the 17-cyclogram grid at 10, 40, 90 deg/s, seed 1"}
+                               damping_q95_s: 18074, source: "results/bdot-damping-table"}
