@@ -18,7 +18,7 @@
 # quantised, noisy sensor, 50000 s. The grid's best: the 17 cyclograms of the damping table (dt_measure in
 # {0.5, 1, 3} x dt_control in {0.5, 1, 2, 5} and the paper's five), 30 realisations each, 50000 s.
 #
-# Run:  aerostab run studies/bdot_synthesis.yaml        (about 5 min on a 2-core CPU: 307 s measured)
+# Run:  aerostab run studies/bdot_synthesis.yaml        (156 s on a 2-core CPU, 307 s when shared)
 name: bdot-synthesis
 kind: bdot_synthesis
 description: >

@@ -115,7 +115,7 @@ bdot_synthesis:
     cells: 17
     realisations: 30
     horizon_s: 50000.0
-    source: the 17-cyclogram grid at 10, 40, 90 deg/s, seed 1
+    source: results/bdot-damping-table
 cases:
 - label: 10 deg/s
 - label: 40 deg/s
