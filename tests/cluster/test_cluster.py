@@ -214,3 +214,15 @@ def test_cli_bad_cluster_exits_2_naming_the_option_before_running(tmp_path, caps
     err = capsys.readouterr().err
     assert "--cluster" in err and ALLOWED_FORMS in err and "'local:zero'" in err
     assert "nothing was run" in err and not out.exists()
+
+
+def test_a_kind_without_chunks_runs_in_this_process_and_starts_no_cluster(tmp_path, capsys, monkeypatch):
+    from aerostab.cluster import dask_executor
+
+    def no_start(self):
+        raise AssertionError("the cluster was started for a kind that sends it nothing")
+
+    monkeypatch.setattr(dask_executor.DaskCluster, "_start", no_start)
+    study = os.path.join(os.path.dirname(__file__), "..", "..", "studies", "fig5_critical_rates.yaml")
+    assert cli.main(["run", study, "--out", str(tmp_path / "out"), "--cluster", "local:2"]) == 0
+    assert "--cluster: the critical_rates kind ran in this process" in capsys.readouterr().err
