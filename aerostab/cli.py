@@ -107,9 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--cluster",
         metavar="ADDRESS|local:N",
-        help="run the Monte Carlo chunks as tasks of a Dask cluster: local:N starts N worker processes here "
-        "(shut down at the end), ADDRESS (tcp://HOST:PORT) uses a running scheduler's workers; same results, "
-        "bit for bit (needs aerostab[cluster])",
+        help="run the chunks of an alpha_max_cdf Monte Carlo as tasks of a Dask cluster: local:N starts N worker "
+        "processes here (shut down at the end), ADDRESS (tcp://HOST:PORT) uses a running scheduler's workers; "
+        "same results, bit for bit (needs aerostab[cluster]; docs/cluster.md)",
     )
     progress = run.add_mutually_exclusive_group()
     progress.add_argument("--progress", dest="progress", action="store_true", default=None, help="always show progress")

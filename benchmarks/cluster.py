@@ -172,10 +172,8 @@ class DaskEngine:
         return sorted(self.executor.worker_pids().values())
 
     def map_chunks(self, job, chunks):
-        start = len(self.executor.tasks)
         for chunk, arrays in self.executor.map_chunks(job, chunks):
-            yield chunk, arrays, self.executor.tasks[-1][2]
-        del start
+            yield chunk, arrays, self.executor.tasks[-1][2]  # the stats of the chunk just received
 
     def stop(self):
         self.executor.close()
