@@ -60,6 +60,9 @@ class DaskCluster:  # a ChunkExecutor (duck-typed: importing this module imports
             compile events).
     """
 
+    #: How long to try to reach the scheduler of an address [s].
+    connect_timeout_s = 20
+
     def __init__(self, option: ClusterOption, worker_setup=None, *, in_flight_per_worker: int = 2):
         self.option = option
         self.worker_setup = worker_setup
@@ -109,7 +112,7 @@ class DaskCluster:  # a ChunkExecutor (duck-typed: importing this module imports
 
                 self._client.register_plugin(ConfigureJax(self.worker_setup))
             else:
-                self._client = Client(self.option.address, timeout="20s")
+                self._client = Client(self.option.address, timeout=f"{self.connect_timeout_s}s")
         except (OSError, TimeoutError) as error:
             self.close()
             what = "could not start a local cluster" if self.option.is_local else "could not reach a Dask scheduler"

@@ -226,3 +226,16 @@ def test_a_kind_without_chunks_runs_in_this_process_and_starts_no_cluster(tmp_pa
     study = os.path.join(os.path.dirname(__file__), "..", "..", "studies", "fig5_critical_rates.yaml")
     assert cli.main(["run", study, "--out", str(tmp_path / "out"), "--cluster", "local:2"]) == 0
     assert "--cluster: the critical_rates kind ran in this process" in capsys.readouterr().err
+
+
+def test_cli_unreachable_scheduler_exits_2_naming_the_option(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("distributed")
+    from aerostab.cluster import dask_executor
+
+    monkeypatch.setattr(dask_executor.DaskCluster, "connect_timeout_s", 1)
+    study = tmp_path / "study.yaml"
+    study.write_text(yaml.safe_dump(STUDY, sort_keys=False), encoding="utf-8")
+    out = tmp_path / "out"
+    assert cli.main(["run", str(study), "--out", str(out), "--no-progress", "--cluster", "tcp://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err
+    assert "--cluster tcp://127.0.0.1:9: could not reach a Dask scheduler" in err and not out.exists()
