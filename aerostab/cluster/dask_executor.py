@@ -14,9 +14,9 @@ driver's gives a :class:`RuntimeWarning` (XLA compiles for the CPU it runs on: t
 
 The cluster is started (``local:N``: a :class:`distributed.LocalCluster` of N worker processes
 with one thread each, each worker taking ``cores // N`` CPU devices and configuring JAX as it
-starts, :mod:`aerostab.cluster.dask_plugin`) or connected to (an
-address) on first use, so a study kind that runs nothing on it costs nothing; :meth:`close` (or
-the ``with`` block) shuts a local cluster down and only disconnects from an external one.
+starts, :mod:`aerostab.cluster.dask_plugin`) or connected to (an address) on first use, so a
+study kind that runs nothing on it costs nothing; :meth:`close` (or the ``with`` block) shuts a
+local cluster down and only disconnects from an external one.
 """
 
 import hashlib
