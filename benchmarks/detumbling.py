@@ -28,6 +28,7 @@ last program (damping times, final rates) as a sanity check. The report names th
 import argparse
 import json
 import math
+import os
 import platform
 import resource
 import time
@@ -95,6 +96,7 @@ def main():
         args.realisations, args.horizon_s, args.chunk = 4, 60.0, 2
     chunk = min(args.chunk, args.realisations)
 
+    load_at_start = os.getloadavg()  # other jobs on the cores change every number below
     model, cyclogram, controller, magnetometer = build(args.field)
     period = float(cyclogram.period_s)
     steps = DetumblingSteps()
@@ -168,6 +170,8 @@ def main():
         quick=bool(args.quick),
         machine=dict(
             cpu=cpu_name(),
+            avx512f="avx512f" in Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else None,
+            load_average_1_5_15_min=dict(start=list(load_at_start), end=list(os.getloadavg())),
             platform=platform.platform(),
             jax=jax.__version__,
             backend=jax.default_backend(),
@@ -217,7 +221,10 @@ def main():
         "",
         f"{summary['date_utc']}, {summary['machine']['cpu']}, {summary['machine']['backend']} "
         f"({', '.join(summary['machine']['devices'])}), JAX {jax.__version__}"
-        f"{' — quick smoke run' if args.quick else ''}.",
+        f"{' — quick smoke run' if args.quick else ''}. AVX-512: {summary['machine']['avx512f']}; load average "
+        f"(1 min) {summary['machine']['load_average_1_5_15_min']['start'][0]:.2f} at the start, "
+        f"{summary['machine']['load_average_1_5_15_min']['end'][0]:.2f} at the end (other jobs on the cores slow "
+        "every program).",
         "",
         f"{args.realisations} realisations of `samsat-qb50` from {args.rate_deg_s} °/s (random directions) over "
         f"{args.horizon_s:g} s, field `{args.field}`, aerodynamic + gravity gradient + B-dot coils, cyclogram "
