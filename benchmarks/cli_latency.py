@@ -43,7 +43,7 @@ def main() -> None:
         ("python -c pass (interpreter start-up)", ["-c", "pass"]),
         (
             "import jax; configure_jax() (what the CLI paid first, before)",
-            ["-c", "from aerostab.cli import configure_jax; configure_jax()"],
+            ["-c", "from aerostab.jax_setup import configure_jax; configure_jax()"],
         ),
     ]
     rows = []

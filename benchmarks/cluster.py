@@ -24,7 +24,7 @@ Writes ``benchmarks/results/cluster.md`` (and ``cluster.json``). Per engine, in 
    realisation-orbits per second; every cluster result is checked bit for bit against the
    in-process one.
 
-The worker set-up is the CLI's own (:func:`aerostab.cli.configure_jax`). The machine is shared: the
+The worker set-up is the CLI's own (:func:`aerostab.jax_setup.configure_jax`). The machine is shared: the
 report gives the load average before and after.
 """
 
@@ -126,8 +126,8 @@ def helper_rss(worker_pids) -> int:
 
 
 def worker_setup(n_workers: int):
-    from aerostab.cli import configure_jax
     from aerostab.compilation import usable_cores
+    from aerostab.jax_setup import configure_jax
 
     return functools.partial(configure_jax, cpu_devices=max(1, usable_cores() // n_workers))
 
@@ -457,7 +457,7 @@ def main(argv=None):
     parser.add_argument("--passes", type=int, default=3, help="warm passes per throughput measurement (best kept)")
     args = parser.parse_args(argv)
 
-    from aerostab.cli import configure_jax
+    from aerostab.jax_setup import configure_jax
 
     load_start = [round(x, 2) for x in os.getloadavg()]
     configure_jax()

@@ -29,12 +29,12 @@ from aerostab.cluster.options import ClusterConnectionError, ClusterOption
 
 
 def default_worker_setup(option: ClusterOption):
-    """The CLI's JAX set-up (:func:`aerostab.cli.configure_jax`: a worker configures exactly as ``aerostab
+    """The CLI's JAX set-up (:func:`aerostab.jax_setup.configure_jax`: a worker configures exactly as ``aerostab
     run`` does) with ``cores // N`` CPU devices per worker of ``local:N``, one per core elsewhere."""
     import functools
 
-    from aerostab.cli import configure_jax  # the CLI's own function, so that the workers match it
     from aerostab.compilation import usable_cores
+    from aerostab.jax_setup import configure_jax  # the CLI's own function, so that the workers match it
 
     devices = max(1, usable_cores() // option.n_workers) if option.is_local else None
     return functools.partial(configure_jax, cpu_devices=devices)
@@ -50,7 +50,7 @@ class DaskCluster:  # a ChunkExecutor (duck-typed: importing this module imports
     Args:
         option: the parsed ``--cluster`` (:func:`aerostab.cluster.parse_cluster_option`).
         worker_setup: called once in each worker process before its first JAX operation (picklable);
-            ``None``: the CLI's own :func:`aerostab.cli.configure_jax`, with ``cores // N`` CPU devices
+            ``None``: the CLI's own :func:`aerostab.jax_setup.configure_jax`, with ``cores // N`` CPU devices
             for ``local:N`` and one per core of the worker's machine for an address.
         in_flight_per_worker: tasks submitted ahead per worker thread.
 

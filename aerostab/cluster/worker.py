@@ -2,7 +2,7 @@
 
 A task is :func:`run_chunk_task` with the run's job as bytes (pickled on the driver, unpickled
 here only after the set-up: unpickling a JAX array starts JAX's backends, and the CPU settings of
-:func:`aerostab.cli.configure_jax` must come before that). Per process:
+:func:`aerostab.jax_setup.configure_jax` must come before that). Per process:
 
 - **The set-up, once**, before the first JAX operation: the driver's ``worker_setup`` (the CLI's
   ``configure_jax`` with this worker's share of the cores), as the worker starts for a local
