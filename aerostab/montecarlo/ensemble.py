@@ -27,9 +27,11 @@ of ``y0`` on 2 CPU devices). Measured on the 2-core VM (2 CPU devices): the firs
 chunks ran 25 % faster. On the CPU, :func:`aerostab.compilation.configure_cpu_backend` makes one
 device per core (the CLI calls it).
 
-Memory. Without a given ``chunk_size`` the chunk is ``memory_budget_bytes`` (per device) over
-:data:`BYTES_PER_REALISATION`, capped by ``max_chunk_size`` (frequent checkpoints and progress)
-and by ``n``, rounded down to a multiple of the device count. XLA's memory analysis of the
+Memory and caches. Without a given ``chunk_size`` the chunk is ``memory_budget_bytes`` (per device)
+over :data:`BYTES_PER_REALISATION`, capped by the lanes per device that fit the CPU's L2 cache
+(:func:`aerostab.montecarlo.lanes.default_lanes_per_device`, ``benchmarks/results/chunk_sweep.md``),
+by ``max_chunk_size`` (frequent checkpoints and progress) and by ``n``, rounded down to a multiple
+of the device count. XLA's memory analysis of the
 compiled chunk on CPU reports about 0.7 kB per lane, well inside the estimate.
 
 Checkpoints (``checkpoint_dir``, :mod:`aerostab.montecarlo.checkpoints`): a chunk file per finished
@@ -79,6 +81,12 @@ from aerostab.montecarlo.checkpoints import (
     save_chunk,
 )
 from aerostab.montecarlo.dispersions import TipOff, realisation_key, sample_batch
+from aerostab.montecarlo.lanes import (  # noqa: F401 - re-exported: the ensemble's lane rules
+    LANE_MULTIPLE,
+    default_lanes_per_device,
+    lanes_per_chunk,
+    whole_vector_lanes,
+)
 from aerostab.precision import require_x64
 from aerostab.simulate import Integrator, simulate
 
@@ -251,17 +259,23 @@ def choose_chunk_size(
     *,
     bytes_per_realisation: int = BYTES_PER_REALISATION,
     max_chunk_size: int = DEFAULT_MAX_CHUNK_SIZE,
+    lanes_per_device: int | None = None,
 ) -> int:
     """Chunk size from a per-device memory budget, a multiple of ``n_devices`` (at least ``n_devices``).
 
-    ``min(budget / bytes_per_realisation · n_devices, max_chunk_size, n rounded up)``, rounded
-    down to a multiple of the device count.
+    ``min(budget / bytes_per_realisation · n_devices, lanes_per_device · n_devices, max_chunk_size,
+    n rounded up)``, rounded down to a multiple of the device count; ``lanes_per_device`` defaults to
+    :func:`aerostab.montecarlo.lanes.default_lanes_per_device` (from the CPU's L2 cache; no limit on
+    a GPU).
     """
     if n_devices < 1 or n_realisations < 1:
         raise ValueError(f"need n_realisations >= 1 and n_devices >= 1, got {n_realisations}, {n_devices}")
+    if lanes_per_device is None:
+        lanes_per_device = default_lanes_per_device(jax.default_backend())
     by_memory = (int(memory_budget_bytes) // int(bytes_per_realisation)) * n_devices
+    by_cache = int(lanes_per_device) * n_devices if lanes_per_device else int(max_chunk_size)
     whole_ensemble = -(-n_realisations // n_devices) * n_devices
-    size = min(by_memory, int(max_chunk_size), whole_ensemble)
+    size = min(by_memory, by_cache, int(max_chunk_size), whole_ensemble)
     return max(n_devices, size // n_devices * n_devices)
 
 
@@ -271,24 +285,6 @@ def realisation_mesh(devices: Sequence | None = None) -> Mesh:
     if not devices:
         raise ValueError("no devices to run the ensemble on")
     return Mesh(np.asarray(devices, dtype=object), (REALISATION_AXIS,))
-
-
-#: Lanes per device are a multiple of this: XLA's CPU loops run the lanes that do not fill a
-#: vector register (up to 8 float64 with AVX-512) as scalar code, whose rounding differs from the
-#: vector code's (measured: 1 ulp of the final state, e.g. for the 9th lane of a 9-lane batch).
-#: With whole registers only, every lane runs the same instructions wherever it sits.
-LANE_MULTIPLE = 8
-
-
-def whole_vector_lanes(lanes: int) -> int:
-    """``lanes`` rounded up to a multiple of :data:`LANE_MULTIPLE`: the batch width to compile for
-    one device (the padding lanes repeat a realisation and are dropped)."""
-    return -(-int(lanes) // LANE_MULTIPLE) * LANE_MULTIPLE
-
-
-def lanes_per_chunk(chunk_size: int, n_devices: int) -> int:
-    """Lanes of the compiled batch: :func:`whole_vector_lanes` of each device's share of the chunk."""
-    return whole_vector_lanes(-(-chunk_size // n_devices)) * n_devices
 
 
 class _Placed(NamedTuple):

@@ -202,7 +202,12 @@ def test_chunk_size_from_memory_budget():
     assert choose_chunk_size(10_000, 3, 10 * per, max_chunk_size=20) == 18
     assert choose_chunk_size(10, 4, 2**30) == 12  # never beyond the ensemble (rounded up to devices)
     assert choose_chunk_size(10_000, 2, 1) == 2  # at least one realisation per device
-    assert choose_chunk_size(10**6, 1) == ensemble.DEFAULT_MAX_CHUNK_SIZE
+    assert choose_chunk_size(10**6, 1, lanes_per_device=None) == min(  # the default: the L2 cache's lanes
+        ensemble.DEFAULT_MAX_CHUNK_SIZE, ensemble.default_lanes_per_device()
+    )
+    assert choose_chunk_size(10**6, 2, lanes_per_device=256) == 512
+    assert choose_chunk_size(10**6, 4, lanes_per_device=2048) == ensemble.DEFAULT_MAX_CHUNK_SIZE  # capped
+    assert choose_chunk_size(10**6, 4, 2**40, lanes_per_device=0) == ensemble.DEFAULT_MAX_CHUNK_SIZE  # no limit
     with pytest.raises(ValueError):
         choose_chunk_size(0, 1)
 
