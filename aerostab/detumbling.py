@@ -75,7 +75,7 @@ def _rk4_step(model, t_start, t_end, y, k1=None):
     return rk_step(RK4_TABLEAU, model, t_start, y, t_end - t_start, None, k1)
 
 
-def _with_coils(model: AttitudeModel, dipole_A_m2) -> AttitudeModel:
+def with_coils(model: AttitudeModel, dipole_A_m2) -> AttitudeModel:
     """``model`` with the coils' torque ``m × B`` of the held dipole added to its torques."""
     return AttitudeModel(model.spacecraft, model.environment, (*model.torques, CoilTorque(dipole_A_m2)))
 
@@ -342,7 +342,7 @@ class _ClosedLoop(eqx.Module):
                 row.closes_measurement, lambda d: self.controller.dipole_A_m2(d), lambda _: dipole, derivative
             )
             recorded_dipole = jnp.where(row.records_dipole, dipole, recorded_dipole)
-            step_model = _with_coils(phase_model, row.coils_on * dipole)
+            step_model = with_coils(phase_model, row.coils_on * dipole)
         else:
             step_model = phase_model
         y = _rk4_step(step_model, t, self.clipped(cycle_start + row.end_s), y)

@@ -41,9 +41,9 @@ from aerostab.control.coil_coupling import (
     residual_gain_per_s,
 )
 from aerostab.control.magnetometer import Magnetometer
+from aerostab.detumbling import with_coils
 from aerostab.dynamics import AttitudeModel, environment_at
 from aerostab.simulate import Integrator, interpolate_history, simulate
-from aerostab.torques.magnetic import CoilTorque
 
 
 class CycleReadings(NamedTuple):
@@ -77,8 +77,8 @@ class CycleReadings(NamedTuple):
 @eqx.filter_jit
 def _integrate(model, dipole_A_m2, y0, t0_s, horizon_s: float, step_s: float):
     """One phase with the coils holding ``dipole_A_m2``: the history of :func:`simulate` (dense output)."""
-    with_coils = AttitudeModel(model.spacecraft, model.environment, (*model.torques, CoilTorque(dipole_A_m2)))
-    result = simulate(with_coils, y0, horizon_s, Integrator(step_s=step_s), keep_history=True, t0_s=t0_s)
+    integrator = Integrator(step_s=step_s)
+    result = simulate(with_coils(model, dipole_A_m2), y0, horizon_s, integrator, keep_history=True, t0_s=t0_s)
     return result.final_state, result.history_t_s, result.history_state, result.history_rate
 
 

@@ -11,7 +11,7 @@ import numpy as np
 from aerostab.montecarlo.statistics import quantile_order_statistics
 from aerostab.study.kinds.base import KindOutputs
 from aerostab.study.kinds.bdot_paper import PAPER_TABLE
-from aerostab.study.kinds.values import finite_or_none, nan_if_none
+from aerostab.study.kinds.values import finite_or_none, nan_if_none, settings_from_section
 from aerostab.study.loader import ResolvedCase
 
 
@@ -27,13 +27,9 @@ def _optimise_case(case, progress_stream):
     bounds = synthesis.bounds
     lower = [bounds.dt_measure_s[0], bounds.dt_control_s[0], math.log10(bounds.gain[0])]
     upper = [bounds.dt_measure_s[1], bounds.dt_control_s[1], math.log10(bounds.gain[1])]
-    settings = SynthesisSettings(
-        bands=synthesis.bands,
-        realisations=synthesis.realisations,
-        window_s=synthesis.window_s,
-        seed=synthesis.seed,
-        noise=synthesis.noise,
-        control_step_s=synthesis.control_step_s,
+    settings = settings_from_section(
+        SynthesisSettings,
+        synthesis,
         horizon_s=study.simulation.horizon_s,
         threshold_deg_s=study.detumbling.rate_threshold_deg_s,
     )
@@ -50,14 +46,7 @@ def _optimise_case(case, progress_stream):
         upper,
         settings,
     )
-    optimiser = synthesis.optimiser
-    minimiser = MinimiserSettings(
-        method=optimiser.method,
-        learning_rate=optimiser.learning_rate,
-        learning_rate_decay=optimiser.learning_rate_decay,
-        iterations=optimiser.iterations,
-        tolerance_gradient=optimiser.tolerance_gradient,
-    )
+    minimiser = settings_from_section(MinimiserSettings, synthesis.optimiser)
     start = np.array([bdot.dt_measure_s, bdot.dt_control_s, math.log10(bdot.gain)])
     free = tuple(VARIABLES[name] for name in synthesis.variables)
     screened = _screen(problem, start, free, synthesis.screening, lower, upper)

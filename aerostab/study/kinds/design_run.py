@@ -18,6 +18,7 @@ from aerostab.montecarlo.checkpoints import MANIFEST, check_resumable, dotted_in
 from aerostab.study.kinds.base import KindOutputs
 from aerostab.study.kinds.design_optimisation import analytic_design, design_parameter, design_value, study_value
 from aerostab.study.kinds.design_sections import CERTIFICATE_REALISATIONS, objective_weights
+from aerostab.study.kinds.values import settings_from_section
 
 #: Relative step of the central-difference check of the sensitivities (of the value, or of the bounds' span).
 FD_RELATIVE_STEP = 1e-4
@@ -26,18 +27,7 @@ FD_RELATIVE_STEP = 1e-4
 def _settings(optimiser):
     from aerostab.design.optimiser import OptimiserSettings
 
-    return OptimiserSettings(
-        method=optimiser.method,
-        learning_rate=optimiser.learning_rate,
-        iterations=optimiser.iterations,
-        temperature_start_deg=optimiser.temperature_start_deg,
-        temperature_final_deg=optimiser.temperature_final_deg,
-        temperature_decay=optimiser.temperature_decay,
-        tolerance_probability=optimiser.tolerance_probability,
-        tolerance_stationarity=optimiser.tolerance_stationarity,
-        trust_radius=optimiser.trust_radius,
-        safety_sigmas=optimiser.safety_sigmas,
-    )
+    return settings_from_section(OptimiserSettings, optimiser)
 
 
 def _show(context) -> bool:
