@@ -39,7 +39,7 @@ from machine import cpu_name  # noqa: E402
 
 from aerostab.dynamics import AttitudeModel  # noqa: E402
 from aerostab.environment import CircularOrbit, Environment  # noqa: E402
-from aerostab.montecarlo import ensemble  # noqa: E402
+from aerostab.montecarlo import driver, ensemble  # noqa: E402
 from aerostab.montecarlo.dispersions import AngleDispersion, NormalRates, TipOff  # noqa: E402
 from aerostab.simulate import Integrator  # noqa: E402
 from aerostab.spacecraft import spacecraft_from_preset  # noqa: E402
@@ -86,9 +86,9 @@ def vector_width() -> str:
 def throughput(model, method: str, chunk: int, n: int) -> float:
     """Realisation-orbits/s of ``n`` realisations in chunks of ``chunk`` (compiled by a first chunk, untimed)."""
     integrator = Integrator(STEP_S, method=method)
-    ensemble.run_ensemble(model, tip_off(), 1, chunk, HORIZON_S, integrator, chunk_size=chunk, progress=False)
+    driver.run_ensemble(model, tip_off(), 1, chunk, HORIZON_S, integrator, chunk_size=chunk, progress=False)
     t0 = time.perf_counter()
-    ensemble.run_ensemble(model, tip_off(), 2, n, HORIZON_S, integrator, chunk_size=chunk, progress=False)
+    driver.run_ensemble(model, tip_off(), 2, n, HORIZON_S, integrator, chunk_size=chunk, progress=False)
     return n * (HORIZON_S / 5400.0) / (time.perf_counter() - t0)
 
 

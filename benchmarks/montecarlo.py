@@ -64,7 +64,7 @@ import baselines  # noqa: E402
 import aerostab  # noqa: E402
 import aerostab.dynamics  # noqa: E402
 from aerostab import compilation  # noqa: E402
-from aerostab.montecarlo import ensemble  # noqa: E402
+from aerostab.montecarlo import driver, ensemble  # noqa: E402
 from aerostab.montecarlo.dispersions import AngleDispersion, NormalRates, TipOff  # noqa: E402
 from aerostab.simulate import Integrator, simulate  # noqa: E402
 
@@ -142,12 +142,12 @@ def engine_speed(model, h, n_values, method):
         chunk_times = []
         for seed in (1, 2):
             t0 = time.perf_counter()
-            ensemble.run_ensemble(
+            driver.run_ensemble(
                 model, tip_off(), seed, lanes, HORIZON_S, integrator, chunk_size=lanes, progress=False
             )
             chunk_times.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        result = ensemble.run_ensemble(model, tip_off(), 3, n, HORIZON_S, integrator, chunk_size=lanes, progress=False)
+        result = driver.run_ensemble(model, tip_off(), 3, n, HORIZON_S, integrator, chunk_size=lanes, progress=False)
         seconds = time.perf_counter() - t0
         rows.append(
             dict(
@@ -255,7 +255,7 @@ jax.config.update("jax_enable_x64", True)
 sys.path.insert(0, {bench!r})
 import numpy as np
 import montecarlo as M
-from aerostab.montecarlo import ensemble
+from aerostab.montecarlo import driver
 from aerostab.simulate import Integrator
 def peak_rss_bytes():
     # VmHWM: the high-water mark of this program's own memory. (ru_maxrss is kept across the
@@ -266,7 +266,7 @@ def peak_rss_bytes():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 model = M.baselines._aerostab_model()
 t0 = time.perf_counter()
-result = ensemble.run_ensemble(model, M.tip_off(), 1, {n}, {horizon}, Integrator({h}, method={method!r}),
+result = driver.run_ensemble(model, M.tip_off(), 1, {n}, {horizon}, Integrator({h}, method={method!r}),
                                progress=False)
 seconds = time.perf_counter() - t0
 print(json.dumps(dict(n={n}, horizon_s={horizon}, seconds=seconds, failed=int(result.n_failed),

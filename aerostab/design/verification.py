@@ -12,7 +12,7 @@ import numpy as np
 
 from aerostab.design.problem import apply_design
 from aerostab.design.variables import VARIABLES
-from aerostab.montecarlo.ensemble import run_ensemble
+from aerostab.montecarlo.driver import run_ensemble
 from aerostab.montecarlo.statistics import clopper_pearson
 
 

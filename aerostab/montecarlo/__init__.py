@@ -5,7 +5,8 @@ The conventions are stated in ``docs/models.md#monte-carlo-conventions``.
 ``dispersions`` draws the initial conditions of realisation ``i`` from ``(seed, stream, i)``
 alone; ``statistics`` turns per-realisation results into the reported numbers (empirical CDF
 with DKW band, sup distance to an analytic law on α < 180°, quantile and Clopper–Pearson
-intervals). The chunked, vmapped runner lives in ``ensemble``.
+intervals). The chunked, vmapped runner lives in ``ensemble``, the run's driver (checkpoints, executor, in memory
+or in the chunk store) in ``driver`` and ``chunk_store``.
 """
 
 from aerostab.lazy import lazy_exports
@@ -33,10 +34,14 @@ __getattr__, __dir__, __all__ = lazy_exports(
             "CheckpointMismatchError",
             "model_fingerprint",
         ),
-        "aerostab.montecarlo.ensemble": (
+        "aerostab.montecarlo.chunk_store": ("EnsembleStore",),
+        "aerostab.montecarlo.driver": (
             "EnsembleResult",
-            "choose_chunk_size",
             "run_ensemble",
+            "run_ensemble_stored",
+        ),
+        "aerostab.montecarlo.ensemble": (
+            "choose_chunk_size",
             "run_realisations",
         ),
         "aerostab.montecarlo.statistics": (

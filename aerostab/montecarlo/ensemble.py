@@ -1,5 +1,5 @@
-"""Monte Carlo ensembles: ``vmap`` inside memory-bounded chunks, sharded over the local devices,
-with checkpoints that a run resumes from (docs/models.md#monte-carlo-conventions).
+"""Monte Carlo ensembles: ``vmap`` inside memory-bounded chunks, sharded over the local devices
+(docs/models.md#monte-carlo-conventions).
 
 Realisation ``i`` of a study with ``seed`` is a pure function of ``(seed, i)``: its tip-off
 ``(α0, plane angle, ω0)`` is drawn with ``realisation_key(seed, "tip_off", i)``
@@ -34,31 +34,20 @@ by ``max_chunk_size`` (frequent checkpoints and progress) and by ``n``, rounded 
 of the device count. XLA's memory analysis of the
 compiled chunk on CPU reports about 0.7 kB per lane, well inside the estimate.
 
-Checkpoints (``checkpoint_dir``, :mod:`aerostab.montecarlo.checkpoints`): a chunk file per finished
-chunk beside a manifest of seed, size, chunk size, schedule, the caller's ``fingerprint`` (the
-study's values by dotted key, when given as a mapping) and a hash of model, dispersion, horizon
-and integrator. ``resume=True`` loads the finished chunks and computes only the others; a manifest
-that does not match is refused, naming what differs.
-
-Executors. The chunks still to compute go to an ``executor`` (:class:`ChunkExecutor`): it gets
-the run's :class:`ChunkJob` (everything a chunk needs but its indices) and the :class:`Chunk` list,
-and yields each chunk's results as it finishes, in any order. The default, :class:`InProcess`, runs
-them one after the other on this process's mesh, exactly as before; :mod:`aerostab.cluster` runs
-them as tasks on a Dask cluster. The driver stores every chunk as it arrives (the arrays, the
-checkpoint file, the progress bar), so the results do not depend on the executor or the order.
+The run (:mod:`aerostab.montecarlo.driver`: ``run_ensemble``, ``run_ensemble_stored``) plans the
+chunks, keeps the checkpoints and hands the chunks still to compute to an executor
+(:class:`ChunkExecutor`): it gets the run's :class:`ChunkJob` (everything a chunk needs but its
+indices) and the :class:`Chunk` list, and yields each chunk's results as it finishes, in any order.
+The default, :class:`InProcess`, runs them one after the other on this process's mesh;
+:mod:`aerostab.cluster` runs them as tasks on a cluster. The driver stores every chunk as it
+arrives, so the results do not depend on the executor or the order.
 
 Failures. A realisation whose state becomes non-finite (e.g. an orbit decaying out of the
-atmosphere's altitude range) has ``failed = True`` and NaN α_max; it stays in the arrays, is
-counted in :attr:`EnsembleResult.n_failed`, shown on the progress bar and reported by a
-:class:`RuntimeWarning`, never dropped.
+atmosphere's altitude range) has ``failed = True`` and NaN α_max (the driver counts and reports it).
 """
 
 import dataclasses
-import sys
-import time
-import warnings
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from pathlib import Path
+from collections.abc import Iterator, Sequence
 from typing import NamedTuple
 
 import equinox as eqx
@@ -66,20 +55,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
-from tqdm import tqdm
 
 from aerostab import compilation
-from aerostab.dynamics import STATE_SIZE, AttitudeModel, initial_state
-from aerostab.montecarlo.checkpoints import (
-    dotted_inputs,
-    finished_chunks,
-    inputs_fingerprint,
-    load_chunk,
-    load_finished_chunks,
-    model_fingerprint,
-    prepare_checkpoints,
-    save_chunk,
-)
+from aerostab.dynamics import AttitudeModel, initial_state
+from aerostab.montecarlo.chunk_store import FIELDS
 from aerostab.montecarlo.dispersions import TipOff, realisation_key, sample_batch
 from aerostab.montecarlo.lanes import (  # noqa: F401 - re-exported: the ensemble's lane rules
     LANE_MULTIPLE,
@@ -107,76 +86,6 @@ DEFAULT_MAX_CHUNK_SIZE = 4096
 #: for dê/dt: 2 × 48 = 96; the Hermite minimum: 16; key, index and outputs: 22 — 214 words,
 #: times 4 for buffers that XLA materialises across the batch between fusions.
 BYTES_PER_REALISATION = 8 * 4 * (17 + 63 + 96 + 16 + 22)
-
-_CHECKPOINT_FORMAT = "aerostab-ensemble-checkpoint/2"
-
-#: Per-realisation arrays of an :class:`EnsembleResult`: name → (trailing shape, dtype).
-FIELDS = {
-    "alpha_max_rad": ((), np.float64),
-    "alpha_max_time_s": ((), np.float64),
-    "final_state": ((STATE_SIZE,), np.float64),
-    "initial_rates_rad_s": ((3,), np.float64),
-    "alpha0_rad": ((), np.float64),
-    "plane_angle_rad": ((), np.float64),
-    "failed": ((), np.bool_),
-    "crossings": ((), np.int64),
-    "unlocated_crossings": ((), np.int64),
-}
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class EnsembleResult:
-    """Per-realisation results (numpy, row ``i`` = realisation ``i``) and how they were made.
-
-    Attributes:
-        alpha_max_rad: maximum spatial angle of attack over the horizon [rad] (NaN if failed).
-        alpha_max_time_s: time of that maximum [s] (NaN if failed).
-        final_state: state vector at the horizon (9,) (see :mod:`aerostab.dynamics`).
-        initial_rates_rad_s: the sampled tip-off rates (3,) [rad/s], relative to ``rates_frame``.
-        alpha0_rad, plane_angle_rad: the sampled initial tilt and its plane [rad].
-        failed: the state became non-finite.
-        crossings, unlocated_crossings: integrator counters (:class:`~aerostab.simulate.SimulationResult`).
-        seed, rates_frame, horizon_s: what was run.
-        chunk_size: realisations per chunk; ``n_devices``: devices the chunks were sharded over.
-        computed_chunks, loaded_chunks: ``(start, stop)`` of the chunks computed in this call
-            and of those loaded from checkpoints (positions in :func:`schedule`'s order).
-        wall_time_s: wall time of the call.
-    """
-
-    alpha_max_rad: np.ndarray
-    alpha_max_time_s: np.ndarray
-    final_state: np.ndarray
-    initial_rates_rad_s: np.ndarray
-    alpha0_rad: np.ndarray
-    plane_angle_rad: np.ndarray
-    failed: np.ndarray
-    crossings: np.ndarray
-    unlocated_crossings: np.ndarray
-    seed: int
-    rates_frame: str
-    horizon_s: float
-    chunk_size: int
-    n_devices: int
-    computed_chunks: tuple[tuple[int, int], ...] = ()
-    loaded_chunks: tuple[tuple[int, int], ...] = ()
-    wall_time_s: float = 0.0
-
-    @property
-    def n_realisations(self) -> int:
-        return int(self.alpha_max_rad.shape[0])
-
-    @property
-    def n_failed(self) -> int:
-        """Number of failed realisations (non-finite state)."""
-        return int(np.count_nonzero(self.failed))
-
-    @property
-    def failed_indices(self) -> np.ndarray:
-        return np.flatnonzero(self.failed)
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """The per-realisation arrays by name (e.g. for ``np.savez``)."""
-        return {name: getattr(self, name) for name in FIELDS}
 
 
 # --------------------------------------------------------------------------------------------
@@ -380,11 +289,11 @@ class InProcess(ChunkExecutor):
             yield chunk, _run_lanes(placed, chunk.indices, lanes, job.horizon_s, job.integrator)
 
 
-def _allocate(n: int) -> dict[str, np.ndarray]:
+def allocate_fields(n: int) -> dict[str, np.ndarray]:
     return {name: np.empty((n, *shape), dtype=dtype) for name, (shape, dtype) in FIELDS.items()}
 
 
-def _check_inputs(model, tip_off, horizon_s, integrator):
+def check_inputs(model, tip_off, horizon_s, integrator):
     require_x64()
     if not isinstance(model, AttitudeModel):
         raise TypeError(f"model must be an AttitudeModel, got {type(model).__name__}")
@@ -414,7 +323,7 @@ def run_realisations(
     module notes), within one process configuration (:mod:`aerostab.compilation`: XLA's fusion
     settings change the last bits).
     """
-    _check_inputs(model, tip_off, horizon_s, integrator)
+    check_inputs(model, tip_off, horizon_s, integrator)
     indices = np.asarray(indices, dtype=np.int64).reshape(-1)
     if indices.size == 0 or np.any(indices < 0) or np.any(indices >= 2**32):
         raise ValueError("indices must be a non-empty list of integers in [0, 2**32)")
@@ -423,7 +332,7 @@ def run_realisations(
     chunk = choose_chunk_size(max(len(indices), 2 * n_devices), n_devices) if chunk_size is None else int(chunk_size)
     lanes = lanes_per_chunk(chunk, n_devices)
     placed = place(model, tip_off, seed, mesh)
-    out = _allocate(len(indices))
+    out = allocate_fields(len(indices))
     for start in range(0, len(indices), chunk):
         part = _run_lanes(placed, indices[start : start + chunk], lanes, horizon_s, integrator)
         for name, values in part.items():
@@ -452,6 +361,14 @@ def _tip_off_rate_magnitudes(tip_off, seed, indices):
     return jnp.linalg.norm(sample_batch(tip_off, seed, indices)[2], axis=-1)
 
 
+def schedule_window(n_realisations: int, chunk_size: int) -> int:
+    """Positions per window of :func:`schedule`: :data:`SCHEDULE_WINDOW` rounded down to whole chunks
+    (at least one chunk, at most the padded ensemble). Positions ``w·W … (w+1)·W − 1`` of the schedule
+    hold realisations ``w·W … (w+1)·W − 1`` exactly, in another order."""
+    n, chunk = int(n_realisations), int(chunk_size)
+    return min(max(chunk, SCHEDULE_WINDOW // chunk * chunk), -(-n // chunk) * chunk)
+
+
 def schedule(tip_off: TipOff, seed: int, n_realisations: int, chunk_size: int) -> np.ndarray:
     """Order in which realisations ``0 … n−1`` are run: chunk ``k`` is ``order[k·c:(k+1)·c]``.
 
@@ -466,7 +383,7 @@ def schedule(tip_off: TipOff, seed: int, n_realisations: int, chunk_size: int) -
     resumed run finds the same chunks.
     """
     n, chunk = int(n_realisations), int(chunk_size)
-    window = min(max(chunk, SCHEDULE_WINDOW // chunk * chunk), -(-n // chunk) * chunk)
+    window = schedule_window(n, chunk)
     rates = np.empty(n)
     seed_array = np.asarray(seed, dtype=np.int64)
     for start in range(0, n, _SAMPLE_BLOCK):
@@ -480,157 +397,3 @@ def schedule(tip_off: TipOff, seed: int, n_realisations: int, chunk_size: int) -
         stop = min(start + window, n)
         order[start:stop] = start + np.argsort(rates[start:stop], kind="stable")
     return order
-
-
-# --------------------------------------------------------------------------------------------
-# Checkpoints
-
-
-def _load_chunk(path: Path, indices: np.ndarray) -> dict[str, np.ndarray]:
-    count = len(indices)
-    return load_chunk(path, indices, {name: (count, *shape) for name, (shape, _) in FIELDS.items()})
-
-
-def _manifest(model, tip_off, seed, n, chunk, horizon_s, integrator, fingerprint) -> dict:
-    """The checkpoint manifest of a run; a ``fingerprint`` mapping is stored by dotted key beside its hash."""
-    inputs = dotted_inputs(fingerprint) if isinstance(fingerprint, Mapping) else None
-    return {
-        "format": _CHECKPOINT_FORMAT,
-        "seed": int(seed),
-        "n_realisations": n,
-        "chunk_size": chunk,
-        "schedule": SCHEDULE,
-        "fingerprint": fingerprint if inputs is None else inputs_fingerprint(inputs),
-        "model_fingerprint": model_fingerprint(model, tip_off, float(horizon_s), integrator),
-        **({"inputs": inputs} if inputs is not None else {}),
-    }
-
-
-# --------------------------------------------------------------------------------------------
-# The ensemble
-
-
-def run_ensemble(
-    model: AttitudeModel,
-    tip_off: TipOff,
-    seed: int,
-    n_realisations: int,
-    horizon_s: float,
-    integrator: Integrator = Integrator(),
-    *,
-    chunk_size: int | None = None,
-    memory_budget_bytes: int = DEFAULT_MEMORY_BUDGET_BYTES,
-    max_chunk_size: int = DEFAULT_MAX_CHUNK_SIZE,
-    checkpoint_dir=None,
-    resume: bool = False,
-    fingerprint: str | None = None,
-    progress: bool | None = True,
-    devices: Sequence | None = None,
-    on_chunk: Callable[[int, int], None] | None = None,
-    executor: ChunkExecutor | None = None,
-) -> EnsembleResult:
-    """Run realisations ``0 … n_realisations − 1`` of the tip-off dispersion ``tip_off``.
-
-    Args:
-        model: the attitude model (spacecraft, environment, torques).
-        tip_off: the initial-condition dispersion, ``sample(key) -> (α0, plane angle, ω0 (3,))``
-            with rates relative to ``tip_off.rates.frame``.
-        seed: the study seed; realisation ``i`` uses ``realisation_key(seed, "tip_off", i)``.
-        n_realisations: ensemble size.
-        horizon_s: simulated time [s] (static: fixes the scan length).
-        integrator: integrator settings (static).
-        chunk_size: realisations per chunk; default from ``memory_budget_bytes`` (per device)
-            and ``max_chunk_size`` (:func:`choose_chunk_size`), or, when resuming, the chunk
-            size of the checkpoints. Results do not depend on it.
-        checkpoint_dir: folder for finished chunks and the manifest (none: no checkpoints).
-        resume: load the finished chunks of ``checkpoint_dir`` and compute only the others.
-        fingerprint: identity of the study, stored in the manifest and checked on resume: a
-            string, or the study's values as a JSON-able mapping (``study.model_dump(mode="json")``),
-            stored by dotted key beside its hash so that a refused resume names the keys that differ.
-        progress: tqdm bar over the chunks on stderr (``None``: only on a terminal).
-        devices: devices to shard the chunks over (default: all local devices).
-        on_chunk: called with ``(start, stop)`` after each computed chunk is stored.
-        executor: runs the chunks still to compute (:class:`ChunkExecutor`, e.g. a cluster of
-            :mod:`aerostab.cluster`); default :class:`InProcess` on ``devices``. Results do not
-            depend on it.
-
-    Returns:
-        :class:`EnsembleResult` with every realisation, failed ones flagged (a
-        :class:`RuntimeWarning` names how many failed).
-    """
-    started = time.perf_counter()
-    _check_inputs(model, tip_off, horizon_s, integrator)
-    n = int(n_realisations)
-    if n < 1 or n > 2**32:
-        raise ValueError(f"n_realisations must be between 1 and 2**32, got {n_realisations}")
-    if chunk_size is not None and int(chunk_size) < 1:
-        raise ValueError(f"chunk_size must be a positive integer, got {chunk_size}")
-    mesh = realisation_mesh(devices)
-    n_devices = int(mesh.devices.size)
-    chosen = None if chunk_size is None else int(chunk_size)
-
-    chunk = chosen or choose_chunk_size(n, n_devices, memory_budget_bytes, max_chunk_size=max_chunk_size)
-    directory = None if checkpoint_dir is None else Path(checkpoint_dir)
-    if directory is not None:
-        manifest = _manifest(model, tip_off, seed, n, chunk, horizon_s, integrator, fingerprint)
-        chunk = int(prepare_checkpoints(directory, manifest, resume, chosen)["chunk_size"])
-
-    out = _allocate(n)
-    computed, loaded = [], []
-    order = schedule(tip_off, seed, n, chunk)
-    bounds = [(start, min(start + chunk, n)) for start in range(0, n, chunk)]
-    done, todo = finished_chunks(directory, bounds, resume)
-    parts, redo = load_finished_chunks(directory, done, lambda path, start, stop: _load_chunk(path, order[start:stop]))
-    for (start, stop), part in parts.items():
-        for name, values in part.items():
-            out[name][order[start:stop]] = values
-        loaded.append((start, stop))
-    todo = sorted(todo + redo)
-
-    show = sys.stderr.isatty() if progress is None else bool(progress)
-    with tqdm(
-        total=len(bounds), initial=len(loaded), unit="chunk", desc="realisations", file=sys.stderr, disable=not show
-    ) as bar:
-        n_failed = sum(int(np.count_nonzero(out["failed"][order[a:b]])) for a, b in loaded)
-        bar.set_postfix(failed=n_failed, refresh=False)
-        job = ChunkJob(model, tip_off, int(seed), chunk, float(horizon_s), integrator)
-        chunks = [Chunk(start, stop, order[start:stop]) for start, stop in todo]
-        finishing = (executor or InProcess(mesh)).map_chunks(job, chunks)
-        try:
-            for (start, stop, indices), part in finishing:
-                if directory is not None:
-                    save_chunk(directory, start, stop, indices, part)
-                for name, values in part.items():
-                    out[name][indices] = values
-                computed.append((start, stop))
-                n_failed += int(np.count_nonzero(part["failed"]))
-                bar.set_postfix(failed=n_failed, refresh=False)
-                bar.update(1)
-                if on_chunk is not None:
-                    on_chunk(start, stop)
-        finally:  # an error or Ctrl-C here: the executor stops the chunks not yet done
-            getattr(finishing, "close", lambda: None)()
-        if len(computed) != len(chunks):  # an executor that lost chunks must not leave rows unset
-            missing = sorted(set(todo) - set(computed))
-            raise RuntimeError(f"the executor returned {len(computed)} of {len(chunks)} chunks; missing {missing[:5]}")
-
-    result = EnsembleResult(
-        **out,
-        seed=int(seed),
-        rates_frame=str(tip_off.rates.frame),
-        horizon_s=float(horizon_s),
-        chunk_size=chunk,
-        n_devices=n_devices,
-        computed_chunks=tuple(computed),
-        loaded_chunks=tuple(loaded),
-        wall_time_s=time.perf_counter() - started,
-    )
-    if result.n_failed:
-        first = ", ".join(str(i) for i in result.failed_indices[:10])
-        more = ", …" if result.n_failed > 10 else ""
-        warnings.warn(
-            f"{result.n_failed} of {n} realisations failed (non-finite state; NaN alpha_max): indices {first}{more}",
-            RuntimeWarning,
-            stacklevel=2,
-        )
-    return result

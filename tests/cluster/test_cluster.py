@@ -23,7 +23,7 @@ import aerostab
 from aerostab import cli
 from aerostab.cluster import ALLOWED_FORMS, ClusterOptionError, open_cluster, parse_cluster_option
 from aerostab.compilation import usable_cores
-from aerostab.montecarlo import ensemble
+from aerostab.montecarlo import driver
 
 N, CHUNK = 256, 32  # 8 chunks
 STUDY = {
@@ -131,7 +131,7 @@ def check_resume(cluster, reference, tmp_path, monkeypatch):
     """(c) the driver interrupted after two stored chunks; ``resume`` computes only the others, same bits."""
     out = tmp_path / "resumed"
     checkpoint = tmp_path / ".resumed.checkpoint" / "0"
-    save_chunk, saved = ensemble.save_chunk, []
+    save_chunk, saved = driver.save_chunk, []
 
     def interrupt_after_two(directory, start, stop, indices, arrays):
         if len(saved) == 2:
@@ -140,7 +140,7 @@ def check_resume(cluster, reference, tmp_path, monkeypatch):
         saved.append((start, stop))
 
     with monkeypatch.context() as patch:
-        patch.setattr(ensemble, "save_chunk", interrupt_after_two)
+        patch.setattr(driver, "save_chunk", interrupt_after_two)
         with pytest.raises(KeyboardInterrupt):
             run_on(cluster, out)
     assert not out.exists()

@@ -20,10 +20,10 @@ from aerostab.environment import CircularOrbit, Environment
 from aerostab.montecarlo import ensemble
 from aerostab.montecarlo.checkpoints import CheckpointMismatchError
 from aerostab.montecarlo.dispersions import AngleDispersion, NormalRates, TipOff, realisation_key
+from aerostab.montecarlo.driver import run_ensemble
 from aerostab.montecarlo.ensemble import (
     BYTES_PER_REALISATION,
     choose_chunk_size,
-    run_ensemble,
     run_realisations,
 )
 from aerostab.simulate import Integrator, simulate

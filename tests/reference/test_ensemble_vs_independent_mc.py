@@ -23,7 +23,7 @@ import scipy.stats
 import aerostab as A
 from aerostab.environment import CircularOrbit, Environment
 from aerostab.montecarlo.dispersions import AngleDispersion, NormalRates, TipOff
-from aerostab.montecarlo.ensemble import run_ensemble
+from aerostab.montecarlo.driver import run_ensemble
 from aerostab.simulate import Integrator
 from tests.reference.independent_reference import EARTH_RADIUS_M, MU_M3_S2, gost_density
 

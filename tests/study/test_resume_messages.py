@@ -1,7 +1,7 @@
 """``--resume`` refusals name the study's keys (a StudyError, exit 2), and a damaged chunk file is
 computed again with the same bits.
 
-Both chunked runners: the Monte Carlo ensemble (:func:`aerostab.montecarlo.ensemble.run_ensemble`,
+Both chunked runners: the Monte Carlo ensemble (:func:`aerostab.montecarlo.driver.run_ensemble`,
 kind ``alpha_max_cdf``) and the magnetic kinds (``bdot``). Tiny runs: 6 realisations over 60 s in
 chunks of 2 (3 chunks), one compiled program for every run of a test module.
 """
@@ -16,10 +16,10 @@ from tiny_studies import TINY_BDOT
 import aerostab as A
 from aerostab import cli
 from aerostab.environment import CircularOrbit, Environment
-from aerostab.montecarlo import ensemble
+from aerostab.montecarlo import driver, ensemble
 from aerostab.montecarlo.checkpoints import CheckpointMismatchError
 from aerostab.montecarlo.dispersions import AngleDispersion, NormalRates, TipOff
-from aerostab.montecarlo.ensemble import run_ensemble
+from aerostab.montecarlo.driver import run_ensemble
 from aerostab.simulate import Integrator
 from aerostab.study import StudyError, load_study
 from aerostab.study.kinds.base import RunContext
@@ -306,7 +306,7 @@ def test_cli_checks_every_case_before_any_runs(tmp_path, monkeypatch, capsys):
     study["cases"][1]["orbit.altitude_km"] = 450
     command = _cli_study(tmp_path, study)
     loaded = []
-    monkeypatch.setattr(ensemble, "_load_chunk", lambda *args: loaded.append(args))
+    monkeypatch.setattr(driver, "_load_chunk", lambda *args: loaded.append(args))
     calls = _interrupt_ensemble(monkeypatch, after=99)
     assert cli.main([*command, "--resume"]) == 2
     err = capsys.readouterr().err

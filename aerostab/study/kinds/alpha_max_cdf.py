@@ -309,7 +309,7 @@ class AlphaMaxCdfKind(StudyKind):
 
 
 def _run_case(index, case, context: RunContext) -> dict:
-    from aerostab.montecarlo.ensemble import run_ensemble
+    from aerostab.montecarlo.driver import run_ensemble
     from aerostab.study.build import build_integrator, build_model, build_tip_off
 
     study = case.study
