@@ -1,4 +1,4 @@
-"""Results files: JSON, YAML, CSV writers and readers, and provenance.
+"""Results files: JSON, YAML, CSV and npz writers and readers, and provenance.
 
 Every folder holds ``summary.json``, ``study.yaml`` (the study as resolved),
 ``provenance.json`` (versions, git commit, devices, seeds, timings, command line, the files
@@ -16,7 +16,9 @@ import os
 import platform
 import subprocess
 import sys
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import yaml
@@ -80,6 +82,68 @@ def write_yaml(path, mapping, header: str = "") -> Path:
     comment = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines())
     path.write_text(comment + text, encoding="utf-8")
     return path
+
+
+class StreamedArray(NamedTuple):
+    """An array of ``samples.npz`` written block by block (:func:`write_npz`): its ``shape``, ``dtype``
+    and ``blocks()``, an iterable of C-ordered pieces whose sizes add up to the array's (e.g. rows)."""
+
+    shape: tuple
+    dtype: np.dtype
+    blocks: Callable[[], Iterable[np.ndarray]]
+
+
+def write_npz(path, arrays: Mapping) -> Path:
+    """``numpy.savez(path, **arrays)``, where a value may also be a :class:`StreamedArray`.
+
+    numpy writes each array of an ``.npz`` whole from memory; a :class:`StreamedArray` is written
+    as its blocks come (the same uncompressed zip64 members, ``name.npy`` with a format 2.0 header),
+    so an array of 10⁷ rows read from a chunk store never sits in memory. ``numpy.load`` reads
+    both the same way.
+    """
+    import zipfile
+
+    path = Path(path)
+    with zipfile.ZipFile(path, mode="w", compression=zipfile.ZIP_STORED, allowZip64=True) as archive:
+        for name, value in arrays.items():
+            with archive.open(f"{name}.npy", "w", force_zip64=True) as member:
+                if not isinstance(value, StreamedArray):
+                    np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+                    continue
+                dtype, shape = np.dtype(value.dtype), tuple(int(k) for k in value.shape)
+                header = {"descr": np.lib.format.dtype_to_descr(dtype), "fortran_order": False, "shape": shape}
+                np.lib.format.write_array_header_2_0(member, header)
+                written = 0
+                for block in value.blocks():
+                    data = np.ascontiguousarray(block, dtype=dtype)
+                    member.write(data.tobytes())
+                    written += data.size
+                if written != math.prod(shape):
+                    raise ValueError(
+                        f"{path.name}: {name} has {written} values in its blocks, its shape {shape} "
+                        f"needs {math.prod(shape)}"
+                    )
+    return path
+
+
+class SavedArrays(Mapping):
+    """The arrays ``names`` of the ``.npz`` file at ``path``, each read when asked for (``StudyRun.arrays``
+    of a kind whose samples may be too large to hold: the file must exist by then)."""
+
+    def __init__(self, path, names: Iterable[str]):
+        self.path, self.names = Path(path), tuple(names)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self.names:
+            raise KeyError(name)
+        with np.load(self.path, allow_pickle=False) as data:
+            return data[name]
+
+    def __iter__(self):
+        return iter(self.names)
+
+    def __len__(self) -> int:
+        return len(self.names)
 
 
 def _format_cell(value) -> str:

@@ -244,6 +244,10 @@ def quantiles_with_ci(sample, probabilities=(0.5, 0.9, 0.95, 0.99), confidence=0
     return result
 
 
+#: Sample points per evaluation of the law in :func:`sup_distance_below`.
+_SUP_BLOCK = 2**18
+
+
 def sup_distance_below(sample, analytic_cdf, upper=math.inf):
     """``sup_{x < upper} |F_n(x) − F(x)|`` with ``F_n`` counting *all* n realisations.
 
@@ -259,14 +263,20 @@ def sup_distance_below(sample, analytic_cdf, upper=math.inf):
     """
     x = np.sort(_as_sample(sample))
     n = x.size
-    values = np.unique(x[x < upper])
+    below_upper_count = int(np.searchsorted(x, upper, side="left"))
     distance = 0.0
-    if values.size:
+    # the jumps x_j < upper, a block at a time: the law's values and both sides of each jump held
+    # for one block only, so the memory beyond the sorted sample is bounded at 10⁷ realisations
+    for start in range(0, below_upper_count, _SUP_BLOCK):
+        block = x[start : min(start + _SUP_BLOCK, below_upper_count)]
+        values = block[np.concatenate(([start == 0 or block[0] != x[start - 1]], block[1:] != block[:-1]))]
+        if not values.size:  # the block repeats the previous block's last value
+            continue
         cdf = np.asarray(analytic_cdf(values), dtype=float)
         before = np.searchsorted(x, values, side="left") / n
         after = np.searchsorted(x, values, side="right") / n
-        distance = float(np.max(np.maximum(np.abs(after - cdf), np.abs(before - cdf))))
-    below_upper = np.searchsorted(x, upper, side="left") / n
+        distance = max(distance, float(np.max(np.maximum(np.abs(after - cdf), np.abs(before - cdf)))))
+    below_upper = below_upper_count / n
     if math.isfinite(upper):
         end = float(np.asarray(analytic_cdf(np.asarray([upper], dtype=float)), dtype=float)[0])
         distance = max(distance, abs(below_upper - end))

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from aerostab.out_dir import ResultsFolder, check_out_dir, checkpoint_dir, written_files
-from aerostab.results import provenance, write_json, write_table, write_yaml
+from aerostab.results import provenance, write_json, write_npz, write_table, write_yaml
 from aerostab.study.kinds import RunContext
 from aerostab.study.loader import ResolvedStudy, load_study
 from aerostab.study.paper import differences as paper_differences
@@ -123,7 +123,7 @@ def run_study(
         for file_name, columns in outputs.tables.items():
             write_table(folder.path / file_name, columns)
         for file_name, arrays in outputs.npz.items():
-            np.savez(folder.path / file_name, **arrays)
+            write_npz(folder.path / file_name, arrays)  # a StreamedArray is written as it is read
         write_yaml(folder.path / "study.yaml", study.resolved_mapping(), header=STUDY_YAML_HEADER)
         kind_summary = dict(outputs.summary)
         if not overrides and (compared := paper_differences(study.name, kind_summary)):

@@ -19,8 +19,9 @@ import aerostab as A
 from aerostab.environment import CircularOrbit, Environment
 from aerostab.montecarlo import ensemble
 from aerostab.montecarlo.checkpoints import CheckpointMismatchError
+from aerostab.montecarlo.chunk_store import FIELDS
 from aerostab.montecarlo.dispersions import AngleDispersion, NormalRates, TipOff, realisation_key
-from aerostab.montecarlo.driver import run_ensemble
+from aerostab.montecarlo.driver import run_ensemble, run_ensemble_stored
 from aerostab.montecarlo.ensemble import (
     BYTES_PER_REALISATION,
     choose_chunk_size,
@@ -243,3 +244,51 @@ def test_same_bits_on_two_devices(reference, tmp_path):
     )
     assert done.returncode == 0, done.stdout + done.stderr
     assert "same bits" in done.stdout
+
+
+# --------------------------------------------------------------------------------------------
+# The stored run: the same chunks kept only in the chunk files (montecarlo/chunk_store.py)
+
+
+def run_stored(directory, n=N, **options):
+    model, tip_off = build()
+    return run_ensemble_stored(
+        model, tip_off, SEED, n, HORIZON_S, INTEGRATOR, checkpoint_dir=directory, progress=False, **options
+    )
+
+
+def test_stored_run_reads_back_the_in_memory_bits(reference, tmp_path, monkeypatch):
+    """Windows of 8 (three of them, the last short of nothing; chunks of 4 and 5 lanes) read back in
+    realisation order equal the one-chunk run held in memory, field by field and window by window."""
+    monkeypatch.setattr(ensemble, "SCHEDULE_WINDOW", 8)
+    for chunk_size, windows in ((4, [0, 8, 16]), (5, [0, 5, 10, 15, 20])):
+        store = run_stored(tmp_path / str(chunk_size), chunk_size=chunk_size)
+        assert store.window == 8 // chunk_size * chunk_size and store.n_failed == 0
+        assert len(list((tmp_path / str(chunk_size)).glob("chunk_*.npz"))) == len(store.bounds) == -(-N // chunk_size)
+        for name in FIELDS:
+            np.testing.assert_array_equal(store.field(name), getattr(reference, name), err_msg=name, strict=True)
+        seen = [first for first, _ in store.windows("alpha_max_rad")]
+        assert seen == windows
+        for first, rows in store.windows("final_state"):
+            np.testing.assert_array_equal(rows, reference.final_state[first : first + len(rows)], strict=True)
+
+
+def test_stored_run_resumes_from_its_chunk_files(reference, tmp_path):
+    stored = []
+
+    def interrupt_after_two(start, stop):
+        stored.append((start, stop))
+        if len(stored) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_stored(tmp_path, chunk_size=4, on_chunk=interrupt_after_two, fingerprint="a")
+    store = run_stored(tmp_path, chunk_size=4, resume=True, fingerprint="a")
+    assert sorted(store.loaded_chunks) == sorted(stored) and len(store.computed_chunks) == N // 4 - 2
+    for name in FIELDS:
+        np.testing.assert_array_equal(store.field(name), getattr(reference, name), err_msg=name, strict=True)
+
+
+def test_stored_run_needs_a_folder():
+    with pytest.raises(ValueError, match="checkpoint_dir"):
+        run_stored(None)

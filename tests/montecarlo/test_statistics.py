@@ -149,6 +149,22 @@ def test_sup_distance_matches_brute_force(upper):
         assert distance == pytest.approx(stats.kstest(sample, law.cdf).statistic, rel=1e-12)
 
 
+@pytest.mark.parametrize("upper", [math.inf, 1.5])
+def test_sup_distance_in_blocks_equals_one_block(upper, monkeypatch):
+    """The law evaluated a few points at a time (blocks of 7, ties across their edges) gives the
+    one-block distance, which scipy's kstest confirms without an upper limit."""
+    from aerostab.montecarlo import statistics
+
+    rng = np.random.default_rng(12)
+    sample = np.round(rng.gamma(2.0, 0.5, size=300), 1)  # many ties, some across block edges
+    law = stats.gamma(2.0, scale=0.55)
+    whole = sup_distance_below(sample, law.cdf, upper)
+    monkeypatch.setattr(statistics, "_SUP_BLOCK", 7)
+    assert sup_distance_below(sample, law.cdf, upper) == whole
+    if upper == math.inf:
+        assert whole == pytest.approx(stats.kstest(sample, law.cdf).statistic, rel=1e-12)
+
+
 def test_defective_cdf_is_compared_below_pi_only():
     # analytic law: 60 % spread uniformly on [0, pi), the other 40 % tumble (F(pi) = 0.6)
     def analytic(x):

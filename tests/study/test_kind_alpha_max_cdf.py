@@ -185,3 +185,42 @@ def test_interrupt_and_resume_gives_the_uninterrupted_samples(tmp_path, monkeypa
         assert a["alpha_max_deg"].shape == (1, 96)
         assert a["alpha_max_deg"].tobytes() == b["alpha_max_deg"].tobytes()  # bit for bit
         assert a["initial_rates_deg_s"].tobytes() == b["initial_rates_deg_s"].tobytes()
+
+
+def test_samples_are_the_ensemble_held_in_memory(run):
+    """samples.npz, written window by window from the chunk store, against each case's ensemble run
+    again with the in-memory driver (run_ensemble), realisation by realisation, bit for bit."""
+    from aerostab.montecarlo.driver import run_ensemble
+    from aerostab.study.build import build_integrator, build_model, build_tip_off
+
+    with np.load(run.out_dir / "samples.npz") as samples:
+        saved = {name: samples[name] for name in samples.files}
+    for index, case in enumerate(load_study(STUDY).cases):
+        study = case.study
+        result = run_ensemble(
+            build_model(study),
+            build_tip_off(study.initial),
+            study.montecarlo.seed,
+            study.montecarlo.realisations,
+            study.simulation.horizon_s,
+            build_integrator(study.simulation),
+            chunk_size=study.montecarlo.chunk_size,
+            progress=False,
+        )
+        np.testing.assert_array_equal(saved["alpha_max_deg"][index], np.rad2deg(result.alpha_max_rad), strict=True)
+        rates = np.rad2deg(result.initial_rates_rad_s)
+        np.testing.assert_array_equal(saved["initial_rates_deg_s"][index], rates, strict=True)
+        np.testing.assert_array_equal(saved["failed"][index], result.failed, strict=True)
+    for name, values in saved.items():  # StudyRun.arrays reads the same file
+        np.testing.assert_array_equal(run.arrays[name], values, strict=True)
+
+
+def test_cases_of_different_sizes_are_padded(tmp_path):
+    study = {**STUDY, "name": "test-alpha-max-cdf-sizes", "sweep": {"montecarlo.realisations": [40, 24]}}
+    sized = aerostab.run_study(study, out=tmp_path / "out")
+    alpha, rates, failed = (sized.arrays[name] for name in ("alpha_max_deg", "initial_rates_deg_s", "failed"))
+    assert alpha.shape == (2, 40) and rates.shape == (2, 40, 3) and failed.shape == (2, 40)
+    assert np.all(np.isfinite(alpha[0])) and np.all(np.isfinite(alpha[1, :24])) and np.all(np.isnan(alpha[1, 24:]))
+    assert np.all(np.isnan(rates[1, 24:])) and not failed.any()
+    # realisation i of a case is the same whatever the ensemble size (its own key)
+    np.testing.assert_array_equal(alpha[1, :24], alpha[0, :24], strict=True)

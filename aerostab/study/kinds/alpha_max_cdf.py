@@ -300,7 +300,7 @@ class AlphaMaxCdfKind(StudyKind):
             for index, case in enumerate(cases):
                 check_resumable(context.checkpoint_dir / str(index), _fingerprint(case.study))
         per_case = [_run_case(index, case, context) for index, case in enumerate(cases)]
-        return _outputs([case.label for case in cases], per_case, [case.study for case in cases])
+        return _outputs([case.label for case in cases], per_case, [case.study for case in cases], context.final_dir)
 
     def plot(self, results_dir):
         from aerostab.plotting.alpha_max_cdf import plot_alpha_max_cdf
@@ -309,14 +309,15 @@ class AlphaMaxCdfKind(StudyKind):
 
 
 def _run_case(index, case, context: RunContext) -> dict:
-    from aerostab.montecarlo.driver import run_ensemble
+    """The case's ensemble, kept in its checkpoint's chunk files (read back a field at a time), and its law."""
+    from aerostab.montecarlo.driver import run_ensemble_stored
     from aerostab.study.build import build_integrator, build_model, build_tip_off
 
     study = case.study
     model = build_model(study)
     simulation, montecarlo = study.simulation, study.montecarlo
     integrator = build_integrator(simulation)
-    result = run_ensemble(
+    store = run_ensemble_stored(
         model,
         build_tip_off(study.initial),
         int(montecarlo.seed),
@@ -330,26 +331,65 @@ def _run_case(index, case, context: RunContext) -> dict:
         progress=context.progress,
         executor=context.executor,
     )
-    failed = np.asarray(result.failed, dtype=bool)
-    alpha_deg = np.where(failed, np.nan, np.rad2deg(np.asarray(result.alpha_max_rad, dtype=float)))
-    return dict(
-        alpha_max_deg=alpha_deg,
-        failed=failed,
-        initial_rates_deg_s=np.rad2deg(np.asarray(result.initial_rates_rad_s, dtype=float)),
-        law=analytic_law(study),
-    )
+    return dict(store=store, law=analytic_law(study))
+
+
+def _sorted_finished_alpha_max_deg(store) -> tuple[np.ndarray, np.ndarray]:
+    """α_max [deg] of the realisations of ``store`` that did not fail, sorted, and the failed flags.
+
+    One array of α_max in memory (8 bytes per realisation, converted and sorted in place) beside
+    the flags: the statistics of 10⁷ realisations fit in a driver of under 1 GiB."""
+    failed = store.field("failed")
+    alpha = store.field("alpha_max_rad")
+    if failed.any():
+        alpha = alpha[~failed]
+    np.rad2deg(alpha, out=alpha)
+    alpha.sort()
+    return alpha, failed
+
+
+def _padded_rows(stores, name, longest, fill, convert=None):
+    """A :class:`~aerostab.results.StreamedArray` [n_cases, longest, …] of field ``name`` of each store,
+    window by window in realisation order, ``fill`` past a shorter case's end."""
+    from aerostab.montecarlo.chunk_store import FIELDS
+    from aerostab.results import StreamedArray
+
+    shape, dtype = FIELDS[name]
+    dtype = np.float64 if convert is not None else dtype
+
+    def blocks():
+        for store in stores:
+            failed_windows = store.windows("failed") if convert is not None else None
+            for _, rows in store.windows(name):
+                if convert is not None:
+                    rows = convert(rows, next(failed_windows)[1])
+                yield rows
+            if longest > store.n_realisations:
+                yield np.full((longest - store.n_realisations, *shape), fill, dtype=dtype)
+
+    return StreamedArray(shape=(len(stores), longest, *shape), dtype=np.dtype(dtype), blocks=blocks)
+
+
+def _degrees(rows, failed):
+    return np.rad2deg(rows)
+
+
+def _degrees_where_finished(rows, failed):
+    degrees = np.rad2deg(rows)
+    degrees[failed] = np.nan
+    return degrees
 
 
 def _case_statistics(label, run, study) -> tuple[dict, dict]:
-    """(summary entry, curve columns) of one case."""
+    """(summary entry, curve columns) of one case (its α_max read from the store, then let go)."""
     analytic = study.analytic
-    alpha_deg = run["alpha_max_deg"][~run["failed"]]
+    alpha_deg, failed = _sorted_finished_alpha_max_deg(run["store"])
     law = run["law"]
     n = int(alpha_deg.size)
     entry = dict(
         label=label,
-        realisations=int(run["alpha_max_deg"].size),
-        failed=int(np.count_nonzero(run["failed"])),
+        realisations=int(failed.size),
+        failed=int(np.count_nonzero(failed)),
         analytic_law=analytic.law,
     )
     grid = CURVE_GRID_DEG
@@ -360,7 +400,7 @@ def _case_statistics(label, run, study) -> tuple[dict, dict]:
         entry["alpha_max_deg_quantile_ci"] = {
             p: [finite_or_none(quantiles[float(p)][1]), finite_or_none(quantiles[float(p)][2])] for p in QUANTILES
         }
-        alpha_rad = np.deg2rad(alpha_deg)
+        alpha_rad = np.deg2rad(alpha_deg)  # sorted as well
         # A spatial turn-over reaches 179.x°, never exactly 180°: with upper = π those realisations
         # would count as "below 180°" and the distance would be the tumbling fraction again, so
         # the comparison is on α < the tumbling threshold (tumblers then stay only in the denominator).
@@ -370,7 +410,7 @@ def _case_statistics(label, run, study) -> tuple[dict, dict]:
         entry["tumbling_fraction"], entry["tumbling_fraction_ci"] = fraction, [low, high]
         p, low, high = probability_below(alpha_deg, analytic.alpha_star_deg)
         entry["p_below"] = dict(alpha_deg=analytic.alpha_star_deg, p=p, ci_low=low, ci_high=high)
-        empirical = np.searchsorted(np.sort(alpha_deg), grid, side="right") / n
+        empirical = np.searchsorted(alpha_deg, grid, side="right") / n  # alpha_deg is sorted
         epsilon = dkw_band(n, DKW_CONFIDENCE)
     else:
         entry["alpha_max_deg_quantiles"] = dict.fromkeys(QUANTILES)
@@ -392,7 +432,9 @@ def _case_statistics(label, run, study) -> tuple[dict, dict]:
     return entry, curves
 
 
-def _outputs(labels, per_case, studies) -> KindOutputs:
+def _outputs(labels, per_case, studies, final_dir) -> KindOutputs:
+    from aerostab.results import SavedArrays
+
     entries, curves = [], []
     for label, run, study in zip(labels, per_case, studies, strict=True):
         entry, curve = _case_statistics(label, run, study)
@@ -421,18 +463,20 @@ def _outputs(labels, per_case, studies) -> KindOutputs:
         sigma_deg_s=np.array([nan_if_none(e["analytic"].get("sigma_deg_s")) for e in entries]),
         rate_max_deg_s=np.array([nan_if_none(e["analytic"].get("rate_max_deg_s")) for e in entries]),
     )
-    longest = max(run["alpha_max_deg"].size for run in per_case)
-    alpha = np.full((len(per_case), longest), np.nan)
-    rates = np.full((len(per_case), longest, 3), np.nan)
-    failed = np.zeros((len(per_case), longest), dtype=bool)
-    for i, run in enumerate(per_case):
-        n = run["alpha_max_deg"].size
-        alpha[i, :n], rates[i, :n], failed[i, :n] = run["alpha_max_deg"], run["initial_rates_deg_s"], run["failed"]
-    samples = dict(alpha_max_deg=alpha, case_labels=np.array(labels), initial_rates_deg_s=rates, failed=failed)
+    stores = [run["store"] for run in per_case]
+    longest = max(store.n_realisations for store in stores)
+    samples = dict(
+        alpha_max_deg=_padded_rows(stores, "alpha_max_rad", longest, np.nan, _degrees_where_finished),
+        case_labels=np.array(labels),
+        initial_rates_deg_s=_padded_rows(
+            stores, "initial_rates_rad_s", longest, np.nan, lambda rows, _: np.rad2deg(rows)
+        ),
+        failed=_padded_rows(stores, "failed", longest, False),
+    )
     return KindOutputs(
         summary=dict(n_cases=len(entries), cases=entries),
         tables={"alpha_max_cdf_cases.csv": cases_table, "alpha_max_cdf_curves.csv": curves_table},
-        arrays=dict(samples),
+        arrays=SavedArrays(final_dir / "samples.npz", tuple(samples)),  # read from the file: n may be 10⁷
         npz={"samples.npz": samples},
         seeds={label: int(study.montecarlo.seed) for label, study in zip(labels, studies, strict=True)},
     )

@@ -50,7 +50,8 @@ class KindOutputs:
         summary: headline numbers for summary.json (the kind's keys; JSON-able).
         tables: file name → {column: 1-D array}, written as CSV in column order.
         arrays: name → numpy array, returned by :func:`aerostab.run_study` as ``.arrays``.
-        npz: file name → {name: array}, written with ``numpy.savez``.
+        npz: file name → {name: array or :class:`~aerostab.results.StreamedArray`}, written by
+            :func:`aerostab.results.write_npz` (``numpy.savez``, streamed arrays block by block).
         seeds: seeds used (recorded in provenance.json).
     """
 
