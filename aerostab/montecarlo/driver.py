@@ -28,6 +28,7 @@ import sys
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -221,20 +222,39 @@ def _execute(run: _Run, options, keep: Callable[[np.ndarray, dict], None] | None
         bar.set_postfix(failed=run.n_failed, refresh=False)
         chunks = [Chunk(start, stop, order[start:stop]) for start, stop in todo]
         finishing = (options["executor"] or InProcess(run.mesh)).map_chunks(run.job, chunks)
+
+        def stored(start, stop, part):  # the chunk's file is complete (or there is no folder)
+            run.computed.append((start, stop))
+            run.n_failed += int(np.count_nonzero(part["failed"]))
+            bar.set_postfix(failed=run.n_failed, refresh=False)
+            bar.update(1)
+            if options["on_chunk"] is not None:
+                options["on_chunk"](start, stop)
+
+        # A chunk's file is written by a second thread while the next chunk computes (both release
+        # the GIL): at a tenth of an orbit the writing was 28 % of the driver's time. At most one
+        # file is in writing; it is finished before the next one starts, and on an error or Ctrl-C.
+        writer = None if directory is None else ThreadPoolExecutor(1, thread_name_prefix="aerostab-chunk-files")
+        writing = None
         try:
             for (start, stop, indices), part in finishing:
-                if directory is not None:
-                    save_chunk(directory, start, stop, indices, part)
                 if keep is not None:
                     keep(indices, part)
-                run.computed.append((start, stop))
-                run.n_failed += int(np.count_nonzero(part["failed"]))
-                bar.set_postfix(failed=run.n_failed, refresh=False)
-                bar.update(1)
-                if options["on_chunk"] is not None:
-                    options["on_chunk"](start, stop)
+                if writing is not None:
+                    writing[0].result()
+                    stored(*writing[1:])
+                    writing = None
+                if writer is None:
+                    stored(start, stop, part)
+                else:
+                    writing = (writer.submit(save_chunk, directory, start, stop, indices, part), start, stop, part)
+            if writing is not None:
+                writing[0].result()
+                stored(*writing[1:])
         finally:  # an error or Ctrl-C here: the executor stops the chunks not yet done
             getattr(finishing, "close", lambda: None)()
+            if writer is not None:
+                writer.shutdown(wait=True)  # a chunk in writing is finished: nothing computed is lost
         if len(run.computed) != len(chunks):  # an executor that lost chunks must not leave rows unset
             missing = sorted(set(todo) - set(run.computed))
             raise RuntimeError(
