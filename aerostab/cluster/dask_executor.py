@@ -3,9 +3,10 @@
 ``map_chunks`` pickles the run's job once, submits one task per chunk
 (:func:`aerostab.cluster.worker.run_chunk_task`) and yields each chunk as its task finishes. At most
 :attr:`DaskCluster.in_flight_per_worker` tasks per worker thread are submitted ahead, so the
-results wait on the driver, not on the workers, and the driver's memory holds a few chunks only
-beyond the ensemble's own arrays (a chunk store can take those arrays' place later, the driver
-stores each chunk as it comes). A worker that dies mid-task (killed, out of memory) is replaced
+results wait on the driver, not on the workers, and the driver holds a few chunks only (it
+stores each chunk as it comes, :mod:`aerostab.montecarlo.driver`). Up to
+:attr:`DaskCluster.concurrent_runs` ensembles (the cases of a sweep) may call ``map_chunks`` at once
+from threads of the driver; their tasks interleave on the workers. A worker that dies mid-task (killed, out of memory) is replaced
 by its nanny and the scheduler runs the task again elsewhere, up to Dask's
 ``distributed.scheduler.allowed-failures`` times (3): the chunk is a pure function of its
 indices, so the retry gives the same bits. An error raised inside a task (a bug, a worker of
@@ -62,6 +63,10 @@ class DaskCluster:  # a ChunkExecutor (duck-typed: importing this module imports
 
     #: How long to try to reach the scheduler of an address [s].
     connect_timeout_s = 20
+
+    #: Ensembles (cases of a sweep) that may run on this cluster at once, each from its own driver
+    #: thread (``alpha_max_cdf``): a case's last chunks then share the workers with the next case's first.
+    concurrent_runs = 4
 
     def __init__(self, option: ClusterOption, worker_setup=None, *, in_flight_per_worker: int = 2):
         self.option = option

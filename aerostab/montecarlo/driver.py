@@ -215,7 +215,7 @@ def _execute(run: _Run, options, keep: Callable[[np.ndarray, dict], None] | None
         total=len(run.bounds),
         initial=len(run.loaded),
         unit="chunk",
-        desc="realisations",
+        desc=options["progress_label"],
         file=sys.stderr,
         disable=not show,
     ) as bar:
@@ -292,6 +292,7 @@ def run_ensemble(
     devices: Sequence | None = None,
     on_chunk: Callable[[int, int], None] | None = None,
     executor: ChunkExecutor | None = None,
+    progress_label: str = "realisations",
 ) -> EnsembleResult:
     """Run realisations ``0 … n_realisations − 1`` of the tip-off dispersion ``tip_off``, in memory.
 
@@ -311,7 +312,8 @@ def run_ensemble(
         fingerprint: identity of the study, stored in the manifest and checked on resume: a
             string, or the study's values as a JSON-able mapping (``study.model_dump(mode="json")``),
             stored by dotted key beside its hash so that a refused resume names the keys that differ.
-        progress: tqdm bar over the chunks on stderr (``None``: only on a terminal).
+        progress: tqdm bar over the chunks on stderr (``None``: only on a terminal), named
+            ``progress_label``.
         devices: devices to shard the chunks over (default: all local devices).
         on_chunk: called with ``(start, stop)`` after each computed chunk is stored.
         executor: runs the chunks still to compute (:class:`~aerostab.montecarlo.ensemble.ChunkExecutor`,
@@ -364,6 +366,7 @@ def run_ensemble_stored(
     devices: Sequence | None = None,
     on_chunk: Callable[[int, int], None] | None = None,
     executor: ChunkExecutor | None = None,
+    progress_label: str = "realisations",
 ) -> EnsembleStore:
     """:func:`run_ensemble` keeping the results only in the chunk files of ``checkpoint_dir`` (required).
 

@@ -1,6 +1,7 @@
 """``--cluster`` on a local Dask cluster of 2 worker processes: the same bits as one process, a killed
-worker retried, an interrupted driver resumed, one compilation per worker. The reference is always
-the same study run in this process (the single-process path), never recorded outputs.
+worker retried, an interrupted driver resumed, one compilation per worker, the cases of a sweep at
+once. The reference is always the same study run in this process (the single-process path), never
+recorded outputs.
 
 The cluster scenarios share one cluster and run in one test function: pytest-xdist's worksteal
 scheduler (the suite's ``-n auto``) may split a module's tests over its workers, and each would then
@@ -167,6 +168,16 @@ def check_compiles_once(cluster, tmp_path):
     assert all(count == 0 for events in by_worker.values() for count in events), by_worker
 
 
+def check_sweep_cases_at_once(cluster, tmp_path):
+    """(e) the two cases of a sweep run on the cluster at once (a driver thread each): the bits of one process."""
+    sweep = {**copy.deepcopy(STUDY), "name": "cluster-sweep", "sweep": {"orbit.altitude_km": [330, 400]}}
+    reference = samples(aerostab.run_study(copy.deepcopy(sweep), out=tmp_path / "sweep-reference").out_dir)
+    before = len(cluster.tasks)
+    on_cluster = aerostab.run_study(copy.deepcopy(sweep), out=tmp_path / "sweep", executor=cluster)
+    assert len(cluster.tasks) - before == 2 * len(ALL_CHUNKS)
+    assert_same_samples(samples(on_cluster.out_dir), reference, "two cases at once")
+
+
 def test_cluster_runs_give_the_bits_of_one_process(tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
     reference = samples(aerostab.run_study(copy.deepcopy(STUDY), out=tmp_path / "reference").out_dir)
@@ -178,6 +189,7 @@ def test_cluster_runs_give_the_bits_of_one_process(tmp_path, capsys, monkeypatch
         check_killed_worker(cluster, reference, tmp_path)
         check_resume(cluster, reference, tmp_path, monkeypatch)
         check_compiles_once(cluster, tmp_path)
+        check_sweep_cases_at_once(cluster, tmp_path)
     assert not cluster.started
 
 

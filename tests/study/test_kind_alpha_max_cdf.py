@@ -3,6 +3,7 @@
 import copy
 import json
 import math
+import time
 
 import numpy as np
 import pytest
@@ -224,3 +225,50 @@ def test_cases_of_different_sizes_are_padded(tmp_path):
     assert np.all(np.isnan(rates[1, 24:])) and not failed.any()
     # realisation i of a case is the same whatever the ensemble size (its own key)
     np.testing.assert_array_equal(alpha[1, :24], alpha[0, :24], strict=True)
+
+
+class _TwoAtOnce:
+    """An executor that takes two ensembles at once (as a Dask cluster does), computing in this process."""
+
+    concurrent_runs = 2
+
+    def __init__(self):
+        from aerostab.montecarlo.ensemble import InProcess, realisation_mesh
+
+        self.in_process, self.threads = InProcess(realisation_mesh()), set()
+
+    def map_chunks(self, job, chunks):
+        import threading
+
+        self.threads.add(threading.current_thread().name)
+        yield from self.in_process.map_chunks(job, chunks)
+
+
+def test_cases_at_once_give_the_samples_of_one_after_the_other(run, tmp_path):
+    executor = _TwoAtOnce()
+    together = aerostab.run_study(STUDY, out=tmp_path / "out", executor=executor)
+    assert len(executor.threads) == 2  # each case from its own driver thread
+    with np.load(run.out_dir / "samples.npz") as a, np.load(together.out_dir / "samples.npz") as b:
+        for name in a.files:
+            np.testing.assert_array_equal(b[name], a[name], strict=True)
+
+
+def test_a_failing_case_stops_the_other_and_writes_nothing(tmp_path, monkeypatch):
+    from aerostab.montecarlo import ensemble
+
+    run_lanes, calls = ensemble._run_lanes, []
+
+    def fail_on_the_third(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("a chunk failed")
+        time.sleep(0.1)  # chunks that take a while, as real ones do: the failure is seen between them
+        return run_lanes(*args, **kwargs)
+
+    monkeypatch.setattr(ensemble, "_run_lanes", fail_on_the_third)
+    study = {**STUDY, "montecarlo": {**STUDY["montecarlo"], "realisations": 256}}  # 8 chunks per case
+    with pytest.raises(RuntimeError, match="a chunk failed"):
+        aerostab.run_study(study, out=tmp_path / "out", executor=_TwoAtOnce())
+    assert not (tmp_path / "out").exists()
+    # the other case stopped after its chunk in flight (and at most one it had begun): not all 16
+    assert len(calls) <= 5

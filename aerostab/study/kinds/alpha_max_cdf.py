@@ -9,8 +9,9 @@ Per case (docs/models.md#monte-carlo-conventions, #analytic-laws; paper Fig. 3):
    :class:`~aerostab.montecarlo.dispersions.MagnitudeRates`)
    in the section's frame, α0 in the fixed plane ``initial.plane_angle_deg``;
 2. :func:`aerostab.montecarlo.run_ensemble` over ``montecarlo.realisations`` realisations
-   (seed ``montecarlo.seed``, chunks of ``montecarlo.chunk_size``, checkpoints for ``--resume``; the
-   chunks run as tasks of ``--cluster`` when given, :mod:`aerostab.cluster`);
+   (seed ``montecarlo.seed``, chunks of ``montecarlo.chunk_size``, kept in the checkpoint's chunk
+   files, which ``--resume`` continues from; the chunks run as tasks of ``--cluster`` when given,
+   :mod:`aerostab.cluster`, several cases at once there);
 3. the planar law of ``analytic.law`` for the case: ``a = m0·a_nk`` with
    ``m0 = −Δx c0 S q(H)/J_n`` (q of the circular orbit at the case altitude, atmosphere at
    rest as in the paper's analysis), ``c = 3(J_n − J_x)ω_orb²/(2J_n)`` when the
@@ -299,7 +300,7 @@ class AlphaMaxCdfKind(StudyKind):
 
             for index, case in enumerate(cases):
                 check_resumable(context.checkpoint_dir / str(index), _fingerprint(case.study))
-        per_case = [_run_case(index, case, context) for index, case in enumerate(cases)]
+        per_case = _run_cases(cases, context)
         return _outputs([case.label for case in cases], per_case, [case.study for case in cases], context.final_dir)
 
     def plot(self, results_dir):
@@ -308,7 +309,39 @@ class AlphaMaxCdfKind(StudyKind):
         return [plot_alpha_max_cdf(results_dir)]
 
 
-def _run_case(index, case, context: RunContext) -> dict:
+class _Stopped(Exception):
+    """Another case of the study failed or was interrupted: this one stops after its current chunk."""
+
+
+def _run_cases(cases, context: RunContext) -> list[dict]:
+    """Every case's ensemble: one after the other, or, on an executor that takes several runs at once
+    (``concurrent_runs`` of a Dask cluster), up to that many cases together from threads of this
+    driver, so that a sweep of small cases keeps every worker busy (the chunks of one case alone
+    leave workers idle at its end). Each case stores its own chunks; the results are those of one
+    process. When one case fails or Ctrl-C arrives, the others stop after their current chunk."""
+    at_once = min(len(cases), int(getattr(context.executor, "concurrent_runs", 1) or 1))
+    if at_once <= 1:
+        return [_run_case(index, case, context) for index, case in enumerate(cases)]
+    import threading
+    from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
+
+    stop = threading.Event()
+    with ThreadPoolExecutor(at_once, thread_name_prefix="aerostab-case") as pool:
+        running = [pool.submit(_run_case, index, case, context, stop) for index, case in enumerate(cases)]
+        try:
+            wait(running, return_when=FIRST_EXCEPTION)  # the first failure, not the first case, ends the wait
+            for future in running:  # a failed case first: its error raised while the others still run
+                if future.done() and future.exception() is not None:
+                    future.result()
+            return [future.result() for future in running]
+        except BaseException:  # a case failed, or Ctrl-C: the others stop after their chunk in flight
+            stop.set()
+            for future in running:
+                future.cancel()
+            raise
+
+
+def _run_case(index, case, context: RunContext, stop=None) -> dict:
     """The case's ensemble, kept in its checkpoint's chunk files (read back a field at a time), and its law."""
     from aerostab.montecarlo.driver import run_ensemble_stored
     from aerostab.study.build import build_integrator, build_model, build_tip_off
@@ -330,8 +363,15 @@ def _run_case(index, case, context: RunContext) -> dict:
         fingerprint=_fingerprint(study),
         progress=context.progress,
         executor=context.executor,
+        on_chunk=None if stop is None else functools.partial(_stop_if_set, stop),
+        progress_label=case.label if stop is not None else "realisations",
     )
     return dict(store=store, law=analytic_law(study))
+
+
+def _stop_if_set(stop, start, stop_position):
+    if stop.is_set():
+        raise _Stopped
 
 
 def _sorted_finished_alpha_max_deg(store) -> tuple[np.ndarray, np.ndarray]:
