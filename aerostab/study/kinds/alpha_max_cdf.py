@@ -62,8 +62,10 @@ QUANTILES = ("0.5", "0.9", "0.95", "0.99")
 CURVE_GRID_DEG = np.linspace(0.0, 180.0, 721)
 DKW_CONFIDENCE = 0.95
 
-#: Bytes kept per realisation: α_max, its time, the three sampled rates, the failed flag and their copies.
-SAMPLE_BYTES = 96
+#: Driver memory per realisation [bytes]: the schedule (16), one case's sorted α_max in degrees and
+#: radians (16) and failed flags (1) for the statistics; the samples stay in the chunk files
+#: (benchmarks/results/large_ensemble.md measured 26 bytes per realisation from 10⁵ to 10⁷).
+SAMPLE_BYTES = 32
 #: Working memory of one lane of a chunk [bytes] (aerostab.montecarlo.ensemble.BYTES_PER_REALISATION).
 CHUNK_BYTES_PER_LANE = 8 * 4 * 214
 #: Most lanes of a chunk when montecarlo.chunk_size is not given (aerostab.montecarlo.ensemble.DEFAULT_MAX_CHUNK_SIZE;
