@@ -6,8 +6,9 @@ was tuned on an AVX-512 Xeon. On an AMD EPYC without AVX-512 it lost 1.6× for T
 realisation-orbits/s at 512 lanes against 3651 at 4096). This sweep measures, on this machine and in
 one run, the Fig. 3 benchmark case of ``benchmarks/montecarlo.py`` (``samsat-qb50`` at 330 km, fixed
 density, one orbit) through :func:`aerostab.montecarlo.run_ensemble`, for RK4 and Tsit5 at h = 12 s,
-over chunk sizes 128 … 8192 at the same number of realisations, and reports the default's throughput
-against the best. The report names the CPU, its vector width, its cache sizes and the load average.
+over chunk sizes 128 … 8192 at the same number of realisations (each chunk one batch), and the
+engine's defaults (chunks of 4096 in batches of the lanes the L2 cache holds), reporting the
+default's throughput against the best. The report names the CPU, its vector width, its cache sizes and the load average.
 
     python benchmarks/chunk_sweep.py              # writes benchmarks/results/chunk_sweep.{json,md}
     python benchmarks/chunk_sweep.py --quick      # fewer realisations and sizes: checks that it works
@@ -83,12 +84,14 @@ def vector_width() -> str:
     return "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else "other"
 
 
-def throughput(model, method: str, chunk: int, n: int) -> float:
-    """Realisation-orbits/s of ``n`` realisations in chunks of ``chunk`` (compiled by a first chunk, untimed)."""
+def throughput(model, method: str, chunk: int, n: int, lanes_per_device: int | None = 0) -> float:
+    """Realisation-orbits/s of ``n`` realisations in chunks of ``chunk`` (compiled by a first chunk, untimed);
+    ``lanes_per_device`` 0: each chunk in one batch (the sweep), None: the engine's default batches."""
     integrator = Integrator(STEP_S, method=method)
-    driver.run_ensemble(model, tip_off(), 1, chunk, HORIZON_S, integrator, chunk_size=chunk, progress=False)
+    options = dict(chunk_size=chunk, progress=False, lanes_per_device=lanes_per_device)
+    driver.run_ensemble(model, tip_off(), 1, chunk, HORIZON_S, integrator, **options)
     t0 = time.perf_counter()
-    driver.run_ensemble(model, tip_off(), 2, n, HORIZON_S, integrator, chunk_size=chunk, progress=False)
+    driver.run_ensemble(model, tip_off(), 2, n, HORIZON_S, integrator, **options)
     return n * (HORIZON_S / 5400.0) / (time.perf_counter() - t0)
 
 
@@ -104,12 +107,16 @@ def main():
     model = benchmark_model()
     devices = len(jax.local_devices())
     default = ensemble.choose_chunk_size(n, devices)
+    default_batch = ensemble.batch_lanes(default, devices, ensemble.default_lanes_per_device())
     rows = []
     for method in METHODS:
-        for chunk in sorted(set(sizes) | {default}):
+        for chunk in sorted(sizes):
             rate = throughput(model, method, chunk, n)
-            rows.append(dict(method=method, chunk_size=chunk, default=chunk == default, realisation_orbits_per_s=rate))
+            rows.append(dict(method=method, chunk_size=chunk, default=False, realisation_orbits_per_s=rate))
             print(f"  {method} chunk {chunk}: {rate:.0f} realisation-orbits/s", flush=True)
+        rate = throughput(model, method, default, n, lanes_per_device=None)  # the engine's defaults
+        rows.append(dict(method=method, chunk_size=default, default=True, realisation_orbits_per_s=rate))
+        print(f"  {method} default (chunk {default} in batches of {default_batch}): {rate:.0f}", flush=True)
     best = {m: max(r["realisation_orbits_per_s"] for r in rows if r["method"] == m) for m in METHODS}
     summary = dict(
         date_utc=datetime.now(UTC).isoformat(timespec="seconds"),
@@ -123,7 +130,9 @@ def main():
             devices=[str(d) for d in jax.devices()],
             load_average_1_5_15_min=dict(start=list(load_at_start), end=list(os.getloadavg())),
         ),
-        case=dict(step_s=STEP_S, horizon_s=HORIZON_S, realisations=n, default_chunk_size=default),
+        case=dict(
+            step_s=STEP_S, horizon_s=HORIZON_S, realisations=n, default_chunk_size=default, default_batch=default_batch
+        ),
         runs=rows,
         default_against_best={
             m: next(r["realisation_orbits_per_s"] for r in rows if r["method"] == m and r["default"]) / best[m]
@@ -144,19 +153,24 @@ def main():
         f"{machine['load_average_1_5_15_min']['end'][0]:.2f} at the end.",
         "",
         f"The Fig. 3 benchmark case (benchmarks/montecarlo.py), {n} realisations over one orbit, h = {STEP_S:g} s, "
-        f"through run_ensemble; the default chunk size here is {default} (choose_chunk_size). "
-        "Realisation-orbits per second:",
+        f"through run_ensemble, each chunk in one batch, and last the engine's defaults: chunks of {default} "
+        f"(choose_chunk_size) run in batches of {default_batch} lanes (the L2 cache's). Realisation-orbits per second:",
         "",
         "| chunk size | " + " | ".join(METHODS) + " |",
         "|---|" + "---|" * len(METHODS),
     ]
-    for chunk in sorted({r["chunk_size"] for r in rows}):
+    for chunk, is_default in [(c, False) for c in sorted(sizes)] + [(default, True)]:
         cells = []
         for m in METHODS:
-            rate = next(r["realisation_orbits_per_s"] for r in rows if r["method"] == m and r["chunk_size"] == chunk)
+            rate = next(
+                r["realisation_orbits_per_s"]
+                for r in rows
+                if r["method"] == m and r["chunk_size"] == chunk and r["default"] == is_default
+            )
             text = f"{rate:.0f}"
             cells.append(f"**{text}**" if rate == best[m] else text)
-        lines.append(f"| {chunk}{' (default)' if chunk == default else ''} | " + " | ".join(cells) + " |")
+        label = f"default: {chunk} in batches of {default_batch}" if is_default else str(chunk)
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "Default against the best of the sweep: "

@@ -6,8 +6,8 @@
 results wait on the driver, not on the workers, and the driver holds a few chunks only (it
 stores each chunk as it comes, :mod:`aerostab.montecarlo.driver`). Up to
 :attr:`DaskCluster.concurrent_runs` ensembles (the cases of a sweep) may call ``map_chunks`` at once
-from threads of the driver; their tasks interleave on the workers. A worker that dies mid-task (killed, out of memory) is replaced
-by its nanny and the scheduler runs the task again elsewhere, up to Dask's
+from threads of the driver; their tasks interleave on the workers. A worker that dies mid-task
+(killed, out of memory) is replaced by its nanny and the scheduler runs the task again elsewhere, up to Dask's
 ``distributed.scheduler.allowed-failures`` times (3): the chunk is a pure function of its
 indices, so the retry gives the same bits. An error raised inside a task (a bug, a worker of
 another configuration) is not retried: it stops the run. A worker on another CPU model than the

@@ -119,13 +119,13 @@ def _configure(worker_setup, signature: dict) -> None:
 
 
 def _placed_job(token: str, payload: bytes):
-    from aerostab.montecarlo.ensemble import lanes_per_chunk, place, realisation_mesh
+    from aerostab.montecarlo.ensemble import job_batch_lanes, place, realisation_mesh
 
     if token not in _jobs:
         job = pickle.loads(payload)
         mesh = realisation_mesh()
         placed = place(job.model, job.tip_off, job.seed, mesh)
-        _jobs[token] = (job, placed, lanes_per_chunk(job.chunk_size, int(mesh.devices.size)))
+        _jobs[token] = (job, placed, job_batch_lanes(job, int(mesh.devices.size)))  # this worker's cache
         while len(_jobs) > _JOBS_KEPT:
             _jobs.popitem(last=False)
     _jobs.move_to_end(token)

@@ -186,7 +186,7 @@ def _plan(model, tip_off, seed, n_realisations, horizon_s, integrator, options) 
         directory=directory,
         order=schedule(tip_off, seed, n, chunk),
         bounds=[(start, min(start + chunk, n)) for start in range(0, n, chunk)],
-        job=ChunkJob(model, tip_off, int(seed), chunk, float(horizon_s), integrator),
+        job=ChunkJob(model, tip_off, int(seed), chunk, float(horizon_s), integrator, options["lanes_per_device"]),
         mesh=mesh,
         started=started,
     )
@@ -293,6 +293,7 @@ def run_ensemble(
     on_chunk: Callable[[int, int], None] | None = None,
     executor: ChunkExecutor | None = None,
     progress_label: str = "realisations",
+    lanes_per_device: int | None = None,
 ) -> EnsembleResult:
     """Run realisations ``0 … n_realisations − 1`` of the tip-off dispersion ``tip_off``, in memory.
 
@@ -316,6 +317,8 @@ def run_ensemble(
             ``progress_label``.
         devices: devices to shard the chunks over (default: all local devices).
         on_chunk: called with ``(start, stop)`` after each computed chunk is stored.
+        lanes_per_device: the most lanes a device integrates at once (a chunk wider than that runs in
+            batches); default from the L2 cache of the machine that computes, 0: the whole chunk.
         executor: runs the chunks still to compute (:class:`~aerostab.montecarlo.ensemble.ChunkExecutor`,
             e.g. a cluster of :mod:`aerostab.cluster`); default ``InProcess`` on ``devices``. Results
             do not depend on it.
@@ -367,6 +370,7 @@ def run_ensemble_stored(
     on_chunk: Callable[[int, int], None] | None = None,
     executor: ChunkExecutor | None = None,
     progress_label: str = "realisations",
+    lanes_per_device: int | None = None,
 ) -> EnsembleStore:
     """:func:`run_ensemble` keeping the results only in the chunk files of ``checkpoint_dir`` (required).
 

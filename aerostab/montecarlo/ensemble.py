@@ -9,10 +9,10 @@ the horizon keeping only running reductions (α_max and its time, crossing count
 a realisation's memory does not grow with the horizon.
 
 Chunking. The realisations are put in :func:`schedule`'s order (by tip-off rate, so that a chunk
-holds lanes of similar work) and cut into chunks of ``chunk_size``. The compiled batch has a fixed
-lane count (each device's share rounded up to whole vector registers, :data:`LANE_MULTIPLE`); a
-short chunk is padded with repeats of its last index, whose results are dropped, so nothing
-recompiles. Every lane is the same scalar program choosing its own steps, so the result of
+holds lanes of similar work) and cut into chunks of ``chunk_size``, each run in batches of a fixed
+lane count (each device's share rounded up to whole vector registers, :data:`LANE_MULTIPLE`, and
+capped by the cache, below); a short batch is padded with repeats of its last index, whose results
+are dropped, so nothing recompiles. Every lane is the same scalar program choosing its own steps, so the result of
 realisation ``i`` does not depend on its chunk, the chunk size or the device count, bit for bit
 (the tests check several chunk sizes and 1 and 2 devices).
 
@@ -28,11 +28,12 @@ chunks ran 25 % faster. On the CPU, :func:`aerostab.compilation.configure_cpu_ba
 device per core (the CLI calls it).
 
 Memory and caches. Without a given ``chunk_size`` the chunk is ``memory_budget_bytes`` (per device)
-over :data:`BYTES_PER_REALISATION`, capped by the lanes per device that fit the CPU's L2 cache
-(:func:`aerostab.montecarlo.lanes.default_lanes_per_device`, ``benchmarks/results/chunk_sweep.md``),
-by ``max_chunk_size`` (frequent checkpoints and progress) and by ``n``, rounded down to a multiple
-of the device count. XLA's memory analysis of the
-compiled chunk on CPU reports about 0.7 kB per lane, well inside the estimate.
+over :data:`BYTES_PER_REALISATION`, capped by ``max_chunk_size`` (4096: frequent checkpoints and
+progress) and by ``n``, rounded down to a multiple of the device count. A chunk runs in batches of
+at most the lanes per device that fit the CPU's L2 cache (:func:`job_batch_lanes`,
+:func:`aerostab.montecarlo.lanes.default_lanes_per_device`, ``benchmarks/results/chunk_sweep.md``),
+one compiled program for every batch. XLA's memory analysis of the compiled batch on CPU reports
+about 0.7 kB per lane, well inside the estimate.
 
 The run (:mod:`aerostab.montecarlo.driver`: ``run_ensemble``, ``run_ensemble_stored``) plans the
 chunks, keeps the checkpoints and hands the chunks still to compute to an executor
@@ -62,6 +63,7 @@ from aerostab.montecarlo.chunk_store import FIELDS
 from aerostab.montecarlo.dispersions import TipOff, realisation_key, sample_batch
 from aerostab.montecarlo.lanes import (  # noqa: F401 - re-exported: the ensemble's lane rules
     LANE_MULTIPLE,
+    batch_lanes,
     default_lanes_per_device,
     lanes_per_chunk,
     whole_vector_lanes,
@@ -168,23 +170,18 @@ def choose_chunk_size(
     *,
     bytes_per_realisation: int = BYTES_PER_REALISATION,
     max_chunk_size: int = DEFAULT_MAX_CHUNK_SIZE,
-    lanes_per_device: int | None = None,
 ) -> int:
     """Chunk size from a per-device memory budget, a multiple of ``n_devices`` (at least ``n_devices``).
 
-    ``min(budget / bytes_per_realisation · n_devices, lanes_per_device · n_devices, max_chunk_size,
-    n rounded up)``, rounded down to a multiple of the device count; ``lanes_per_device`` defaults to
-    :func:`aerostab.montecarlo.lanes.default_lanes_per_device` (from the CPU's L2 cache; no limit on
-    a GPU).
+    ``min(budget / bytes_per_realisation · n_devices, max_chunk_size, n rounded up)``, rounded down to
+    a multiple of the device count. The cache does not bound the chunk but its batches
+    (:func:`job_batch_lanes`).
     """
     if n_devices < 1 or n_realisations < 1:
         raise ValueError(f"need n_realisations >= 1 and n_devices >= 1, got {n_realisations}, {n_devices}")
-    if lanes_per_device is None:
-        lanes_per_device = default_lanes_per_device(jax.default_backend())
     by_memory = (int(memory_budget_bytes) // int(bytes_per_realisation)) * n_devices
-    by_cache = int(lanes_per_device) * n_devices if lanes_per_device else int(max_chunk_size)
     whole_ensemble = -(-n_realisations // n_devices) * n_devices
-    size = min(by_memory, by_cache, int(max_chunk_size), whole_ensemble)
+    size = min(by_memory, int(max_chunk_size), whole_ensemble)
     return max(n_devices, size // n_devices * n_devices)
 
 
@@ -230,8 +227,8 @@ def initial_lanes(placed: _Placed, indices: np.ndarray, lanes: int):
     return y0, rates, alpha0, plane_angle
 
 
-def _run_lanes(placed: _Placed, indices: np.ndarray, lanes: int, horizon_s, integrator):
-    """One chunk: ``indices`` padded to ``lanes``, drawn on one device, integrated sharded (the module
+def _run_batch(placed: _Placed, indices: np.ndarray, lanes: int, horizon_s, integrator):
+    """One batch: ``indices`` padded to ``lanes``, drawn on one device, integrated sharded (the module
     notes); numpy results, padding dropped."""
     count = len(indices)
     y0, rates, alpha0, plane_angle = initial_lanes(placed, indices, lanes)
@@ -240,11 +237,20 @@ def _run_lanes(placed: _Placed, indices: np.ndarray, lanes: int, horizon_s, inte
     return {name: np.asarray(outputs[name])[:count].astype(dtype) for name, (_, dtype) in FIELDS.items()}
 
 
+def _run_lanes(placed: _Placed, indices: np.ndarray, lanes: int, horizon_s, integrator):
+    """One chunk: ``indices`` in batches of ``lanes`` (one compiled program for all), results concatenated."""
+    if len(indices) <= lanes:
+        return _run_batch(placed, indices, lanes, horizon_s, integrator)
+    starts = range(0, len(indices), lanes)
+    parts = [_run_batch(placed, indices[k : k + lanes], lanes, horizon_s, integrator) for k in starts]
+    return {name: np.concatenate([part[name] for part in parts]) for name in FIELDS}
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class ChunkJob:
     """What every chunk of a run computes with, besides its indices (picklable: an executor ships it
-    to its workers once per run). ``chunk_size`` is the run's; each executor chooses its own lane
-    count from it (:func:`lanes_per_chunk` of its devices), which changes no result."""
+    to its workers once per run). ``chunk_size`` is the run's; each executor chooses its own batch
+    from it and ``lanes_per_device`` (:func:`job_batch_lanes` of its devices), which changes no result."""
 
     model: AttitudeModel
     tip_off: TipOff
@@ -252,6 +258,18 @@ class ChunkJob:
     chunk_size: int
     horizon_s: float
     integrator: Integrator
+    #: Lanes per device of a batch: ``None``, from the L2 cache of the machine that computes
+    #: (:func:`~aerostab.montecarlo.lanes.default_lanes_per_device`); 0, the whole chunk at once.
+    lanes_per_device: int | None = None
+
+
+def job_batch_lanes(job: ChunkJob, n_devices: int) -> int:
+    """The batch of ``job``'s chunks on ``n_devices`` devices of this process
+    (:func:`~aerostab.montecarlo.lanes.batch_lanes`)."""
+    per_device = job.lanes_per_device
+    if per_device is None:
+        per_device = default_lanes_per_device(jax.default_backend())
+    return batch_lanes(job.chunk_size, n_devices, per_device)
 
 
 class Chunk(NamedTuple):
@@ -284,7 +302,7 @@ class InProcess(ChunkExecutor):
 
     def map_chunks(self, job, chunks):
         placed = place(job.model, job.tip_off, job.seed, self.mesh)
-        lanes = lanes_per_chunk(job.chunk_size, int(self.mesh.devices.size))
+        lanes = job_batch_lanes(job, int(self.mesh.devices.size))
         for chunk in chunks:
             yield chunk, _run_lanes(placed, chunk.indices, lanes, job.horizon_s, job.integrator)
 
@@ -330,7 +348,7 @@ def run_realisations(
     mesh = realisation_mesh(devices)
     n_devices = mesh.devices.size
     chunk = choose_chunk_size(max(len(indices), 2 * n_devices), n_devices) if chunk_size is None else int(chunk_size)
-    lanes = lanes_per_chunk(chunk, n_devices)
+    lanes = batch_lanes(chunk, n_devices, default_lanes_per_device(jax.default_backend()))
     placed = place(model, tip_off, seed, mesh)
     out = allocate_fields(len(indices))
     for start in range(0, len(indices), chunk):

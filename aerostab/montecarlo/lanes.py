@@ -13,8 +13,11 @@ it outgrows the core's L2 cache every step streams from L3. Measured by ``benchm
 
 Both optima are 256 lanes per device = 1 MiB of L2 over :data:`LANE_CACHE_BYTES` = 4 KiB per lane, so
 the default is derived from the L2 size the machine reports, not from either machine:
-:func:`default_lanes_per_device`. Results do not depend on it (realisation i draws from its own key,
-and every lane runs whole-register code, :data:`LANE_MULTIPLE`).
+:func:`default_lanes_per_device`. It caps the *batch* (:func:`batch_lanes`), not the chunk: a chunk
+of 4096 realisations runs as batches of 256 lanes per device one after the other, so checkpoint
+files, progress steps and cluster tasks stay few while each batch fits the cache. Results do not
+depend on it (realisation i draws from its own key, and every lane runs whole-register code,
+:data:`LANE_MULTIPLE`).
 """
 
 from pathlib import Path
@@ -45,6 +48,18 @@ def whole_vector_lanes(lanes: int) -> int:
 def lanes_per_chunk(chunk_size: int, n_devices: int) -> int:
     """Lanes of the compiled batch: :func:`whole_vector_lanes` of each device's share of the chunk."""
     return whole_vector_lanes(-(-chunk_size // n_devices)) * n_devices
+
+
+def batch_lanes(chunk_size: int, n_devices: int, lanes_per_device: int | None) -> int:
+    """Lanes of the compiled batch in which a chunk of ``chunk_size`` runs on ``n_devices``: the chunk's
+    :func:`lanes_per_chunk`, capped at ``lanes_per_device`` per device (``None`` or 0: no cap). A chunk
+    wider than its batch runs as several batches of the same program one after the other, so the
+    chunk (the unit of checkpoints, progress and cluster tasks) can be larger than what a device's
+    cache holds at once."""
+    lanes = lanes_per_chunk(chunk_size, n_devices)
+    if lanes_per_device:
+        lanes = min(lanes, whole_vector_lanes(lanes_per_device) * int(n_devices))
+    return lanes
 
 
 def _size_bytes(text: str) -> int | None:

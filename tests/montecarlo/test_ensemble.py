@@ -203,12 +203,7 @@ def test_chunk_size_from_memory_budget():
     assert choose_chunk_size(10_000, 3, 10 * per, max_chunk_size=20) == 18
     assert choose_chunk_size(10, 4, 2**30) == 12  # never beyond the ensemble (rounded up to devices)
     assert choose_chunk_size(10_000, 2, 1) == 2  # at least one realisation per device
-    assert choose_chunk_size(10**6, 1, lanes_per_device=None) == min(  # the default: the L2 cache's lanes
-        ensemble.DEFAULT_MAX_CHUNK_SIZE, ensemble.default_lanes_per_device()
-    )
-    assert choose_chunk_size(10**6, 2, lanes_per_device=256) == 512
-    assert choose_chunk_size(10**6, 4, lanes_per_device=2048) == ensemble.DEFAULT_MAX_CHUNK_SIZE  # capped
-    assert choose_chunk_size(10**6, 4, 2**40, lanes_per_device=0) == ensemble.DEFAULT_MAX_CHUNK_SIZE  # no limit
+    assert choose_chunk_size(10**6, 4) == ensemble.DEFAULT_MAX_CHUNK_SIZE  # the cache bounds the batches instead
     with pytest.raises(ValueError):
         choose_chunk_size(0, 1)
 
@@ -292,3 +287,22 @@ def test_stored_run_resumes_from_its_chunk_files(reference, tmp_path):
 def test_stored_run_needs_a_folder():
     with pytest.raises(ValueError, match="checkpoint_dir"):
         run_stored(None)
+
+
+def test_a_chunk_wider_than_its_batch_runs_in_batches_of_one_program(reference, monkeypatch):
+    """One chunk of 24 in batches of 8 lanes per device (the cache's cap): three calls of one compiled
+    program (the last not padded), the bits of the one-batch run."""
+    batches = []
+    run_batch = ensemble._run_batch
+
+    def counted(placed, indices, lanes, *args):
+        batches.append((len(indices), lanes))
+        return run_batch(placed, indices, lanes, *args)
+
+    monkeypatch.setattr(ensemble, "_run_batch", counted)
+    result = run(chunk_size=24, lanes_per_device=8)
+    devices = result.n_devices
+    assert result.computed_chunks == ((0, 24),)
+    assert {lanes for _, lanes in batches} == {8 * devices}
+    assert sum(count for count, _ in batches) == 24 and len(batches) == -(-24 // (8 * devices))
+    assert_same_bits(result, reference)
