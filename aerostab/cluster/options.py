@@ -1,4 +1,5 @@
-"""The ``--cluster`` option: ``local:N`` or the address of a running Dask scheduler (no imports of Dask or JAX)."""
+"""The ``--cluster`` option: ``local:N``, the address of a running Dask scheduler, or ``jax`` (multi-host JAX);
+no imports of Dask or JAX."""
 
 import dataclasses
 import re
@@ -6,7 +7,8 @@ import re
 #: The forms ``--cluster`` takes, as the error message states them.
 ALLOWED_FORMS = (
     "local:N (start N worker processes on this machine, N >= 1), "
-    "or the address of a running Dask scheduler: tcp://HOST:PORT, tls://HOST:PORT or HOST:PORT"
+    "the address of a running Dask scheduler: tcp://HOST:PORT, tls://HOST:PORT or HOST:PORT, "
+    "or jax (multi-host JAX: every process of the job runs the same command, e.g. under srun)"
 )
 
 _LOCAL = re.compile(r"^local:(\d+)$")
@@ -14,7 +16,8 @@ _ADDRESS = re.compile(r"^(?:(tcp|tls)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(
 
 
 class ClusterConnectionError(ConnectionError):
-    """The scheduler of ``--cluster ADDRESS`` could not be reached, a local cluster not started, or Dask is missing."""
+    """The scheduler of ``--cluster ADDRESS`` could not be reached, a local cluster not started, Dask is missing,
+    or the processes of ``--cluster jax`` could not join their job."""
 
 
 class ClusterOptionError(ValueError):
@@ -23,11 +26,13 @@ class ClusterOptionError(ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class ClusterOption:
-    """A parsed ``--cluster``: ``n_workers`` for ``local:N``, else the scheduler ``address`` (with its scheme)."""
+    """A parsed ``--cluster``: ``n_workers`` for ``local:N``, ``multihost`` for ``jax``, else the scheduler
+    ``address`` (with its scheme)."""
 
     text: str
     n_workers: int | None = None
     address: str | None = None
+    multihost: bool = False
 
     @property
     def is_local(self) -> bool:
@@ -35,8 +40,10 @@ class ClusterOption:
 
 
 def parse_cluster_option(text: str) -> ClusterOption:
-    """``local:N`` or ``[tcp://|tls://]HOST:PORT``; anything else raises :class:`ClusterOptionError`."""
+    """``local:N``, ``[tcp://|tls://]HOST:PORT`` or ``jax``; anything else raises :class:`ClusterOptionError`."""
     value = str(text).strip()
+    if value == "jax":
+        return ClusterOption(text=value, multihost=True)
     if match := _LOCAL.match(value):
         n_workers = int(match.group(1))
         if n_workers < 1:
