@@ -23,7 +23,9 @@ floats, XLA's multi-output fusion and one CPU device per core
 caller is kept), and JAX's persistent compilation cache, so that running a study again does
 not pay its compile time again. The cache directory is ``$AEROSTAB_JAX_CACHE_DIR`` (default
 ``~/.cache/aerostab/jax``; set it to an empty string to turn the cache off); a cache that the
-calling process already configured is left alone.
+calling process already configured is left alone. With ``--cluster jax`` every process of the job
+first joins it and configures JAX, before the study's checks (:mod:`aerostab.cluster.multihost`):
+process 0 then runs the study, the others compute its chunks and write nothing.
 """
 
 import argparse
@@ -83,10 +85,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument(
         "--cluster",
-        metavar="ADDRESS|local:N",
-        help="run the chunks of an alpha_max_cdf Monte Carlo as tasks of a Dask cluster: local:N starts N worker "
-        "processes here (shut down at the end), ADDRESS (tcp://HOST:PORT) uses a running scheduler's workers; "
-        "same results, bit for bit (needs aerostab[cluster]; docs/cluster.md)",
+        metavar="ADDRESS|local:N|jax",
+        help="run the chunks of an alpha_max_cdf Monte Carlo on several processes: local:N starts N Dask worker "
+        "processes here (shut down at the end), ADDRESS (tcp://HOST:PORT) uses a running Dask scheduler's workers "
+        "(both need aerostab[cluster]); jax: multi-host JAX, every process of the job runs this same command "
+        "(srun, or JAX_COORDINATOR_ADDRESS, AEROSTAB_NUM_PROCESSES, AEROSTAB_PROCESS_ID), process 0 writes the "
+        "results, the others compute chunks and write nothing; same results, bit for bit (docs/cluster.md)",
     )
     progress = run.add_mutually_exclusive_group()
     progress.add_argument("--progress", dest="progress", action="store_true", default=None, help="always show progress")
@@ -137,7 +141,7 @@ def _open_cluster(text):
 
 
 def _command_run(args, argv) -> int:
-    from aerostab.cluster.options import ClusterConnectionError
+    from aerostab.cluster.options import ClusterConnectionError, ClusterOptionError
     from aerostab.study import run_study
     from aerostab.study.errors import StudyError
 
@@ -151,6 +155,14 @@ def _command_run(args, argv) -> int:
         signal.signal(signal.SIGTERM, _terminate)
     try:
         with cluster as executor:  # a local cluster is shut down at the end, on an error or Ctrl-C too
+            before_run = configure_jax  # once the study and --out passed: a refusal costs no JAX start-up
+            if multihost := executor is not None and executor.option.multihost:
+                # --cluster jax: every process joins the job and configures JAX first (the workers would
+                # otherwise wait for a process 0 that refused the study); leaving the block stops the workers
+                executor.start()
+                before_run = None
+                if not executor.is_driver:
+                    return executor.serve()  # computes chunks until process 0 is done; writes nothing
             run = run_study(
                 args.study,
                 out=args.out,
@@ -159,7 +171,7 @@ def _command_run(args, argv) -> int:
                 overwrite=args.overwrite,
                 progress=args.progress,
                 command_line=["aerostab", *argv],
-                before_run=configure_jax,  # once the study and --out passed: a refusal costs no JAX start-up
+                before_run=before_run,
                 executor=executor,
             )
             if executor is not None and not executor.started:
@@ -168,8 +180,12 @@ def _command_run(args, argv) -> int:
                     "(the chunks of alpha_max_cdf's Monte Carlo run on a cluster)",
                     file=sys.stderr,
                 )
-    except ClusterConnectionError as error:  # --cluster ADDRESS unreachable, or no Dask: an option error
+            elif multihost:
+                print(executor.describe(), file=sys.stderr)
+    except ClusterConnectionError as error:  # --cluster unreachable, no Dask, a JAX job not joined: an option error
         raise StudyError([str(error)]) from error
+    except ClusterOptionError as error:  # --cluster jax: a bad AEROSTAB_* variable
+        raise StudyError([str(error)]) from None
     finally:
         if previous in (signal.SIG_DFL, None):
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
