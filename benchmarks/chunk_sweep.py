@@ -7,7 +7,7 @@ realisation-orbits/s at 512 lanes against 3651 at 4096). This sweep measures, on
 one run, the Fig. 3 benchmark case of ``benchmarks/montecarlo.py`` (``samsat-qb50`` at 330 km, fixed
 density, one orbit) through :func:`aerostab.montecarlo.run_ensemble`, for RK4 and Tsit5 at h = 12 s,
 over chunk sizes 128 … 8192 at the same number of realisations (each chunk one batch), and the
-engine's defaults (chunks of 4096 in batches of the lanes the L2 cache holds), reporting the
+engine's defaults (chunks of 4096 in batches of 256 lanes per device), reporting the
 default's throughput against the best. The report names the CPU, its vector width, its cache sizes and the load average.
 
     python benchmarks/chunk_sweep.py              # writes benchmarks/results/chunk_sweep.{json,md}
@@ -154,7 +154,8 @@ def main():
         "",
         f"The Fig. 3 benchmark case (benchmarks/montecarlo.py), {n} realisations over one orbit, h = {STEP_S:g} s, "
         f"through run_ensemble, each chunk in one batch, and last the engine's defaults: chunks of {default} "
-        f"(choose_chunk_size) run in batches of {default_batch} lanes (the L2 cache's). Realisation-orbits per second:",
+        f"(choose_chunk_size) run in batches of {default_batch} lanes (default_lanes_per_device). Realisation-orbits "
+        "per second:",
         "",
         "| chunk size | " + " | ".join(METHODS) + " |",
         "|---|" + "---|" * len(METHODS),

@@ -566,7 +566,7 @@ class MultiHost:  # a ChunkExecutor (duck-typed: importing this module imports n
     def serve(self) -> int:
         """A worker (process index > 0): compute its chunks of every run until process 0 says "stop";
         returns the exit status (0). Writes nothing; SIGINT and SIGTERM are ignored meanwhile."""
-        from aerostab.cluster.worker import _configure
+        from aerostab.cluster.worker import check_backend
 
         if self.start().is_driver:
             raise RuntimeError("--cluster jax: process 0 drives the study; serve() is for the other processes")
@@ -581,7 +581,7 @@ class MultiHost:  # a ChunkExecutor (duck-typed: importing this module imports n
                 signature, chunk_size, packed, listed = pickle.loads(payload)
                 job = error = None
                 try:
-                    _configure(None, signature)  # configured at start(): compares only
+                    check_backend(None, signature)  # configured at start(): compares only
                     job = pickle.loads(packed)
                 except Exception as failure:  # noqa: BLE001 - it travels to process 0 in this run's rows
                     error = failure

@@ -103,7 +103,9 @@ def configure(worker_setup) -> dict:
         return _state["configured"]
 
 
-def _configure(worker_setup, signature: dict) -> None:
+def check_backend(worker_setup, signature: dict) -> None:
+    """Configure this process (``worker_setup``, once) and refuse to compute when its JAX configuration differs
+    from the driver's ``signature`` (:func:`backend_signature`): its chunks would not give the same bits."""
     mine = configure(worker_setup)
     differences = [
         f"{key}: driver {value!r}, worker {theirs!r}"
@@ -140,7 +142,7 @@ def run_chunk_task(worker_setup, signature: dict, token: str, payload: bytes, ch
     every chunk after a run's first).
     """
     with _lock:
-        _configure(worker_setup, signature)
+        check_backend(worker_setup, signature)
         job, placed, lanes = _placed_job(token, payload)
     from aerostab.montecarlo.ensemble import run_job_chunk
 

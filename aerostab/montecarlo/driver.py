@@ -318,7 +318,8 @@ def run_ensemble(
         devices: devices to shard the chunks over (default: all local devices).
         on_chunk: called with ``(start, stop)`` after each computed chunk is stored.
         lanes_per_device: the most lanes a device integrates at once (a chunk wider than that runs in
-            batches); default from the L2 cache of the machine that computes, 0: the whole chunk.
+            batches); default :data:`~aerostab.montecarlo.lanes.CPU_LANES_PER_DEVICE` on a CPU, no cap on a GPU;
+            0: the whole chunk at once.
         executor: runs the chunks still to compute (:class:`~aerostab.montecarlo.ensemble.ChunkExecutor`,
             e.g. a cluster of :mod:`aerostab.cluster`); default ``InProcess`` on ``devices``. Results
             do not depend on it.

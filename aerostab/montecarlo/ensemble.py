@@ -30,7 +30,7 @@ device per core (the CLI calls it).
 Memory and caches. Without a given ``chunk_size`` the chunk is ``memory_budget_bytes`` (per device)
 over :data:`BYTES_PER_REALISATION`, capped by ``max_chunk_size`` (4096: frequent checkpoints and
 progress) and by ``n``, rounded down to a multiple of the device count. A chunk runs in batches of
-at most the lanes per device that fit the CPU's L2 cache (:func:`job_batch_lanes`,
+at most the lanes per device measured fastest on the CPU (:func:`job_batch_lanes`,
 :func:`aerostab.montecarlo.lanes.default_lanes_per_device`, ``benchmarks/results/chunk_sweep.md``),
 one compiled program for every batch. XLA's memory analysis of the compiled batch on CPU reports
 about 0.7 kB per lane, well inside the estimate.
@@ -258,7 +258,7 @@ class ChunkJob:
     chunk_size: int
     horizon_s: float
     integrator: Integrator
-    #: Lanes per device of a batch: ``None``, from the L2 cache of the machine that computes
+    #: Lanes per device of a batch: ``None``, the default of the backend of the process that computes
     #: (:func:`~aerostab.montecarlo.lanes.default_lanes_per_device`); 0, the whole chunk at once.
     lanes_per_device: int | None = None
 

@@ -1,26 +1,27 @@
-"""How many lanes (realisations) a device integrates at once: whole vector registers, and as many as
-the CPU's L2 cache holds (``benchmarks/chunk_sweep.py``).
+"""How many lanes (realisations) a device integrates at once: whole vector registers, and the batch
+width measured fastest (``benchmarks/chunk_sweep.py``).
 
-**Cache.** A chunk's lanes step together, so each step sweeps the whole batch's working set; once
-it outgrows the core's L2 cache every step streams from L3. Measured by ``benchmarks/chunk_sweep.py``
-(Fig. 3 case, one orbit, h = 12 s, realisation-orbits/s):
+**Batch width.** A batch's lanes step together, each step sweeping the whole batch's working set,
+and the batch runs as long as its busiest lane. Measured by ``benchmarks/chunk_sweep.py`` (Fig. 3
+case, one orbit, h = 12 s, realisation-orbits/s, each chunk one batch, 2 CPU devices):
 
-- AMD EPYC with AVX-512, 1 MiB L2 per core, 2 cores (``benchmarks/results/chunk_sweep.md``): 512
-  lanes (256 per device) is the fastest chunk for RK4 (26288/s) and Tsit5 (13777/s); 4096 gives 94 %
-  and 70 % of that, 8192 gives 82 % and 28 %;
-- AMD EPYC without AVX-512, 1 MiB L2 per core, 2 cores (issue 17): Tsit5 5874/s at 512 lanes against
-  3651/s at 4096, RK4 10426/s against 9034/s.
+- AMD EPYC with AVX-512, 1 MiB L2 per core (``benchmarks/results/chunk_sweep.md`` of 2026-12-22
+  03:38): 256 lanes per device is the fastest for RK4 (26288/s) and Tsit5 (13777/s); 2048 per
+  device gives 94 % and 70 % of that;
+- AMD EPYC without AVX-512, 1 MiB L2 per core (issue 17): Tsit5 5874/s at 256 per device against
+  3651/s at 2048, RK4 10426/s against 9034/s;
+- AMD EPYC without AVX-512, 512 KiB L2 per core (``benchmarks/results/chunk_sweep.md``): 256 per
+  device again, RK4 12771/s and Tsit5 6768/s; 128 per device gives 56 % and 59 %, 512 per device
+  67 % and 67 %.
 
-Both optima are 256 lanes per device = 1 MiB of L2 over :data:`LANE_CACHE_BYTES` = 4 KiB per lane, so
-the default is derived from the L2 size the machine reports, not from either machine:
-:func:`default_lanes_per_device`. It caps the *batch* (:func:`batch_lanes`), not the chunk: a chunk
-of 4096 realisations runs as batches of 256 lanes per device one after the other, so checkpoint
-files, progress steps and cluster tasks stay few while each batch fits the cache. Results do not
-depend on it (realisation i draws from its own key, and every lane runs whole-register code,
-:data:`LANE_MULTIPLE`).
+An earlier default took the width from the L2 size (L2 / 4 KiB per lane), which fitted the first two
+machines; the third, with half their L2, put the optimum at the same 256 lanes, not at the 128 that
+rule gave (63 % and 61 % of the best). The default is therefore the measured
+:data:`CPU_LANES_PER_DEVICE` on every CPU. It caps the *batch* (:func:`batch_lanes`), not the chunk:
+a chunk of 4096 realisations runs as batches of 256 lanes per device one after the other, so
+checkpoint files, progress steps and cluster tasks stay few. Results do not depend on it
+(realisation i draws from its own key, and every lane runs whole-register code, :data:`LANE_MULTIPLE`).
 """
-
-from pathlib import Path
 
 #: Lanes per device are a multiple of this: XLA's CPU loops run the lanes that do not fill a
 #: vector register (up to 8 float64 with AVX-512) as scalar code, whose rounding differs from the
@@ -28,15 +29,8 @@ from pathlib import Path
 #: With whole registers only, every lane runs the same instructions wherever it sits.
 LANE_MULTIPLE = 8
 
-#: L2 cache per lane of the fastest chunks measured [bytes] (module notes).
-LANE_CACHE_BYTES = 4096
-
-#: Bounds of the derived lanes per device, and the value where the L2 size cannot be read (the
-#: optimum of both machines measured).
-MIN_CACHE_LANES, MAX_CACHE_LANES, FALLBACK_CACHE_LANES = 64, 2048, 256
-
-#: Where Linux describes the caches of the first CPU.
-CPU_CACHE_DIR = Path("/sys/devices/system/cpu/cpu0/cache")
+#: Lanes per device of a batch on a CPU: the fastest measured on three CPUs (module notes).
+CPU_LANES_PER_DEVICE = 256
 
 
 def whole_vector_lanes(lanes: int) -> int:
@@ -62,38 +56,7 @@ def batch_lanes(chunk_size: int, n_devices: int, lanes_per_device: int | None) -
     return lanes
 
 
-def _size_bytes(text: str) -> int | None:
-    """``"1024K"``, ``"2M"`` or ``"524288"`` as bytes (None if unreadable)."""
-    text = text.strip().upper()
-    scale = {"K": 2**10, "M": 2**20, "G": 2**30}.get(text[-1:], 1)
-    digits = text[:-1] if text[-1:] in "KMG" else text
-    return int(digits) * scale if digits.isdigit() else None
-
-
-def l2_cache_bytes(cache_dir: Path = CPU_CACHE_DIR) -> int | None:
-    """The L2 (unified or data) cache size of the first CPU [bytes], or None where it cannot be read."""
-    for index in sorted(Path(cache_dir).glob("index*")):
-        try:
-            if (index / "level").read_text().strip() != "2":
-                continue
-            if (index / "type").read_text().strip() not in ("Unified", "Data"):
-                continue
-            return _size_bytes((index / "size").read_text())
-        except OSError:
-            continue
-    return None
-
-
-def default_lanes_per_device(backend: str = "cpu", cache_dir: Path = CPU_CACHE_DIR) -> int | None:
-    """Lanes per device of a chunk by default: on the CPU, its L2 size over :data:`LANE_CACHE_BYTES`,
-    rounded down to a power of two in [:data:`MIN_CACHE_LANES`, :data:`MAX_CACHE_LANES`]
-    (:data:`FALLBACK_CACHE_LANES` where the size cannot be read); elsewhere (a GPU) ``None``: no
-    limit from a cache, wide batches pay."""
-    if backend != "cpu":
-        return None
-    size = l2_cache_bytes(cache_dir)
-    if not size:
-        return FALLBACK_CACHE_LANES
-    lanes = max(1, size // LANE_CACHE_BYTES)
-    power = 1 << (lanes.bit_length() - 1)
-    return int(min(MAX_CACHE_LANES, max(MIN_CACHE_LANES, power)))
+def default_lanes_per_device(backend: str = "cpu") -> int | None:
+    """Lanes per device of a batch by default: :data:`CPU_LANES_PER_DEVICE` on the CPU; elsewhere (a GPU)
+    ``None``: no cap, wide batches pay."""
+    return CPU_LANES_PER_DEVICE if backend == "cpu" else None

@@ -1,63 +1,18 @@
-"""Lanes per device from the CPU's L2 cache (aerostab.montecarlo.lanes), on cache trees made by hand."""
-
-import pytest
+"""The lane rules of the ensemble's batches (aerostab.montecarlo.lanes)."""
 
 from aerostab.montecarlo.lanes import (
-    FALLBACK_CACHE_LANES,
-    LANE_CACHE_BYTES,
-    MAX_CACHE_LANES,
-    MIN_CACHE_LANES,
+    CPU_LANES_PER_DEVICE,
     batch_lanes,
     default_lanes_per_device,
-    l2_cache_bytes,
     lanes_per_chunk,
     whole_vector_lanes,
 )
 
 
-def _cache_tree(root, caches):
-    """A /sys/devices/system/cpu/cpu0/cache-like folder: one indexN per (level, type, size)."""
-    for n, (level, kind, size) in enumerate(caches):
-        index = root / f"index{n}"
-        index.mkdir(parents=True)
-        (index / "level").write_text(f"{level}\n")
-        (index / "type").write_text(f"{kind}\n")
-        (index / "size").write_text(f"{size}\n")
-    return root
-
-
-EPYC = [(1, "Data", "32K"), (1, "Instruction", "32K"), (2, "Unified", "1024K"), (3, "Unified", "32768K")]
-
-
-def test_the_l2_size_is_read_whatever_its_unit(tmp_path):
-    assert l2_cache_bytes(_cache_tree(tmp_path / "a", EPYC)) == 2**20
-    assert l2_cache_bytes(_cache_tree(tmp_path / "b", [(2, "Unified", "2M")])) == 2 * 2**20
-    assert l2_cache_bytes(_cache_tree(tmp_path / "c", [(2, "Data", "1310720")])) == 1310720
-    assert l2_cache_bytes(_cache_tree(tmp_path / "d", [(1, "Data", "48K"), (3, "Unified", "8M")])) is None
-    assert l2_cache_bytes(tmp_path / "missing") is None
-    assert l2_cache_bytes(_cache_tree(tmp_path / "e", [(2, "Unified", "lots")])) is None
-
-
-@pytest.mark.parametrize(
-    ("l2", "lanes"),
-    [
-        ("1024K", 256),  # both EPYCs measured: 256 lanes per device was the fastest (module notes)
-        ("2048K", 512),
-        ("1280K", 256),  # 320 lanes, rounded down to a power of two
-        ("64K", MIN_CACHE_LANES),
-        ("64M", MAX_CACHE_LANES),
-    ],
-)
-def test_lanes_per_device_are_the_l2_over_the_bytes_per_lane(tmp_path, l2, lanes):
-    tree = _cache_tree(tmp_path, [(1, "Data", "32K"), (2, "Unified", l2)])
-    assert default_lanes_per_device("cpu", tree) == lanes
-    assert lanes & (lanes - 1) == 0 and lanes % 8 == 0  # a power of two of whole AVX-512 registers
-
-
-def test_without_a_readable_cache_the_measured_optimum_and_on_a_gpu_no_limit(tmp_path):
-    assert default_lanes_per_device("cpu", tmp_path / "missing") == FALLBACK_CACHE_LANES
-    assert FALLBACK_CACHE_LANES * LANE_CACHE_BYTES == 2**20
-    assert default_lanes_per_device("gpu", tmp_path / "missing") is None
+def test_the_default_batch_is_the_measured_width_on_a_cpu_and_uncapped_on_a_gpu():
+    assert default_lanes_per_device("cpu") == CPU_LANES_PER_DEVICE == whole_vector_lanes(CPU_LANES_PER_DEVICE)
+    assert default_lanes_per_device("gpu") is None and default_lanes_per_device("cuda") is None
+    assert batch_lanes(4096, 2, default_lanes_per_device("gpu")) == 4096
 
 
 def test_compiled_lanes_are_whole_registers_per_device():

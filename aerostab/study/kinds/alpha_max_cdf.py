@@ -69,7 +69,7 @@ SAMPLE_BYTES = 32
 #: Working memory of one lane of a chunk [bytes] (aerostab.montecarlo.ensemble.BYTES_PER_REALISATION).
 CHUNK_BYTES_PER_LANE = 8 * 4 * 214
 #: Most lanes of a chunk when montecarlo.chunk_size is not given (aerostab.montecarlo.ensemble.DEFAULT_MAX_CHUNK_SIZE;
-#: the default is often smaller, from the L2 cache: the memory estimate is an upper bound).
+#: its batches are 256 lanes per device on a CPU: the memory estimate is an upper bound).
 DEFAULT_CHUNK_LANES = 4096
 
 
