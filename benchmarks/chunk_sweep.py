@@ -99,6 +99,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--realisations", type=int, default=16384)
     parser.add_argument("--quick", action="store_true", help="2048 realisations, three sizes")
+    parser.add_argument("--rounds", type=int, default=3, help="round-robin passes; each configuration's best is kept")
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     args = parser.parse_args()
     sizes = (256, 1024, 4096) if args.quick else CHUNK_SIZES
@@ -108,15 +109,28 @@ def main():
     devices = len(jax.local_devices())
     default = ensemble.choose_chunk_size(n, devices)
     default_batch = ensemble.batch_lanes(default, devices, ensemble.default_lanes_per_device())
-    rows = []
-    for method in METHODS:
-        for chunk in sorted(sizes):
-            rate = throughput(model, method, chunk, n)
-            rows.append(dict(method=method, chunk_size=chunk, default=False, realisation_orbits_per_s=rate))
-            print(f"  {method} chunk {chunk}: {rate:.0f} realisation-orbits/s", flush=True)
-        rate = throughput(model, method, default, n, lanes_per_device=None)  # the engine's defaults
-        rows.append(dict(method=method, chunk_size=default, default=True, realisation_orbits_per_s=rate))
-        print(f"  {method} default (chunk {default} in batches of {default_batch}): {rate:.0f}", flush=True)
+    # Round-robin over the configurations, --rounds times, keeping each one's best: the VM's speed
+    # drifts by up to 2× over minutes (same program, measured 7164 and 14736/s in one sweep), so a
+    # configuration measured once, in its own minute, can be compared with another only by chance.
+    configurations = [(chunk, 0, False) for chunk in sorted(sizes)] + [(default, None, True)]
+    measured = {}
+    for round_index in range(args.rounds):
+        for method in METHODS:
+            for chunk, lanes_per_device, is_default in configurations:
+                rate = throughput(model, method, chunk, n, lanes_per_device)
+                measured.setdefault((method, chunk, is_default), []).append(rate)
+                what = f"default (chunk {default} in batches of {default_batch})" if is_default else f"chunk {chunk}"
+                print(f"  round {round_index + 1} {method} {what}: {rate:.0f} realisation-orbits/s", flush=True)
+    rows = [
+        dict(
+            method=method,
+            chunk_size=chunk,
+            default=is_default,
+            realisation_orbits_per_s=max(rates),
+            all_rounds=rates,
+        )
+        for (method, chunk, is_default), rates in measured.items()
+    ]
     best = {m: max(r["realisation_orbits_per_s"] for r in rows if r["method"] == m) for m in METHODS}
     summary = dict(
         date_utc=datetime.now(UTC).isoformat(timespec="seconds"),
@@ -155,7 +169,7 @@ def main():
         f"The Fig. 3 benchmark case (benchmarks/montecarlo.py), {n} realisations over one orbit, h = {STEP_S:g} s, "
         f"through run_ensemble, each chunk in one batch, and last the engine's defaults: chunks of {default} "
         f"(choose_chunk_size) run in batches of {default_batch} lanes (default_lanes_per_device). Realisation-orbits "
-        "per second:",
+        f"per second, the best of {args.rounds} round-robin rounds over all the configurations:",
         "",
         "| chunk size | " + " | ".join(METHODS) + " |",
         "|---|" + "---|" * len(METHODS),

@@ -347,7 +347,7 @@ def mib(value) -> str:
     return f"{value / 2**20:.0f}"
 
 
-def write_report(meta, results) -> Path:
+def write_report(meta, results, stem: str = "cluster") -> Path:
     lines = [
         "# Cluster engines: Ray against Dask distributed",
         "",
@@ -357,7 +357,8 @@ def write_report(meta, results) -> Path:
         "(the machine is shared with other jobs: times are wall times under that load). "
         f"`python benchmarks/cluster.py {' '.join(meta['argv'])}`.",
         "",
-        "Fig. 3 case (SamSat-QB50, 330 km, RK4), chunks of 4096 lanes; the workers run the CLI's JAX set-up "
+        "Fig. 3 case (SamSat-QB50, 330 km, RK4), chunks of 4096 realisations (in the engine's default batches); "
+        "the workers run the CLI's JAX set-up "
         "(one CPU device per core of their share).",
         "",
         "| | " + " | ".join(results) + " |",
@@ -434,17 +435,17 @@ def write_report(meta, results) -> Path:
     lines += [
         "",
         "Inside the workers (the task's own compute time, median over the warm passes): the devices of each "
-        "worker and the time of one chunk. With 2 workers each device integrates all 4096 lanes of a chunk "
-        "instead of 2048, so its working set doubles.",
+        "worker and the time of one chunk. A chunk of 4096 runs in batches of the default lanes per device "
+        "(aerostab/montecarlo/lanes.py), so a worker with one device runs twice the batches of one with two.",
         "",
         "| engine | devices (1 worker) | chunk [ms] (1 worker) | devices (2 workers) | chunk [ms] (2 workers) |",
         "|---|---|---|---|---|",
         *chunk_rows,
     ]
     lines.append("")
-    path = RESULTS / "cluster.md"
+    path = RESULTS / f"{stem}.md"
     path.write_text("\n".join(lines), encoding="utf-8")
-    (RESULTS / "cluster.json").write_text(json.dumps({"meta": meta, "results": results}, indent=2, default=str))
+    (RESULTS / f"{stem}.json").write_text(json.dumps({"meta": meta, "results": results}, indent=2, default=str))
     return path
 
 
@@ -455,6 +456,7 @@ def main(argv=None):
     parser.add_argument("--overhead-chunks", type=int, default=8)
     parser.add_argument("--throughput-chunks", type=int, default=8)
     parser.add_argument("--passes", type=int, default=3, help="warm passes per throughput measurement (best kept)")
+    parser.add_argument("--stem", default="cluster", help="report name: benchmarks/results/STEM.md and .json")
     args = parser.parse_args(argv)
 
     from aerostab.jax_setup import configure_jax
@@ -504,7 +506,7 @@ def main(argv=None):
         "throughput_horizon_s": horizon,
         "throughput_step_s": step,
     }
-    print(write_report(meta, results).read_text())
+    print(write_report(meta, results, args.stem).read_text())
 
 
 if __name__ == "__main__":

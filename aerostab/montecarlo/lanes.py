@@ -5,18 +5,19 @@ width measured fastest (``benchmarks/chunk_sweep.py``).
 and the batch runs as long as its busiest lane. Measured by ``benchmarks/chunk_sweep.py`` (Fig. 3
 case, one orbit, h = 12 s, realisation-orbits/s, each chunk one batch, 2 CPU devices):
 
-- AMD EPYC with AVX-512, 1 MiB L2 per core (``benchmarks/results/chunk_sweep.md`` of 2026-12-22
-  03:38): 256 lanes per device is the fastest for RK4 (26288/s) and Tsit5 (13777/s); 2048 per
-  device gives 94 % and 70 % of that;
+- AMD EPYC with AVX-512, 1 MiB L2 per core (``benchmarks/results/chunk_sweep_epyc_avx512.md``): 256
+  lanes per device is the fastest for RK4 (26288/s) and Tsit5 (13777/s); 2048 per device gives 94 %
+  and 70 % of that;
 - AMD EPYC without AVX-512, 1 MiB L2 per core (issue 17): Tsit5 5874/s at 256 per device against
   3651/s at 2048, RK4 10426/s against 9034/s;
-- AMD EPYC without AVX-512, 512 KiB L2 per core (``benchmarks/results/chunk_sweep.md``): 256 per
-  device again, RK4 12771/s and Tsit5 6768/s; 128 per device gives 56 % and 59 %, 512 per device
-  67 % and 67 %.
+- AMD EPYC without AVX-512, 512 KiB L2 per core (``benchmarks/results/chunk_sweep.md``, the best of
+  3 round-robin rounds): 256 per device gives RK4 10646/s and Tsit5 6117/s in one batch, 11002/s
+  and 7130/s as the default's 4096-chunks in batches of 256 per device (96 % and 100 % of the best
+  configuration); 128 per device gives 8052/s and 5498/s.
 
 An earlier default took the width from the L2 size (L2 / 4 KiB per lane), which fitted the first two
-machines; the third, with half their L2, put the optimum at the same 256 lanes, not at the 128 that
-rule gave (63 % and 61 % of the best). The default is therefore the measured
+machines; the third, with half their L2, runs fastest at the same 256 lanes, not at the 128 that
+rule gave (71 % and 77 % of the best). The default is therefore the measured
 :data:`CPU_LANES_PER_DEVICE` on every CPU. It caps the *batch* (:func:`batch_lanes`), not the chunk:
 a chunk of 4096 realisations runs as batches of 256 lanes per device one after the other, so
 checkpoint files, progress steps and cluster tasks stay few. Results do not depend on it
