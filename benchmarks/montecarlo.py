@@ -60,6 +60,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import baselines  # noqa: E402
+from machine import cpu_name  # noqa: E402
 
 import aerostab  # noqa: E402
 import aerostab.dynamics  # noqa: E402
@@ -287,6 +288,11 @@ def memory_of_large_run(n, horizon_s, h, method):
 # report
 
 
+def _vector_width() -> str:
+    flags = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
+    return "AVX-512" if "avx512f" in flags else "AVX2, no AVX-512" if "avx2" in flags else platform.machine()
+
+
 def _seconds(value):
     return "(compiled above)" if value is None else f"{value:.1f}"
 
@@ -448,7 +454,7 @@ def main():
     report = dict(
         meta=dict(
             date=datetime.now(UTC).strftime("%Y-%m-%d"),
-            machine=f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+            machine=f"{cpu_name()} ({_vector_width()}), {os.cpu_count()} cores",
             jax=jax.__version__,
             numba=numba.__version__,
             heyoka=heyoka.__version__,

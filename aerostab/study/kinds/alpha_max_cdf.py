@@ -36,6 +36,8 @@ Per case (docs/models.md#monte-carlo-conventions, #analytic-laws; paper Fig. 3):
    to the analytic CDF on α < 180° (the law is defective: ``F(π) < 1`` is the probability of
    not tumbling), the tumbling fraction (α_max ≥ ``analytic.tumbling_threshold_deg``)
    beside the analytic ``1 − F(π)``, and ``P(α_max ≤ α*)`` with a Clopper–Pearson interval.
+
+Steps 2 and 4 (the ensembles, the statistics, the files) are :mod:`aerostab.study.kinds.alpha_max_cdf_run`.
 """
 
 import functools
@@ -44,16 +46,8 @@ from typing import Literal
 
 import numpy as np
 
-from aerostab.montecarlo.statistics import (
-    dkw_band,
-    probability_below,
-    quantiles_with_ci,
-    sup_distance_below,
-    tumbling_fraction,
-)
 from aerostab.study.errors import format_value
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
-from aerostab.study.kinds.values import finite_or_none, nan_if_none
 from aerostab.study.limits import SizeEstimate, padded
 from aerostab.study.schema import Section, option
 
@@ -196,7 +190,7 @@ def half_normal_cdf(alpha_rad, *, m0, k_s, alpha0, sigma):
     ).reshape(np.shape(alpha_rad))
 
 
-def _fingerprint(study) -> dict:
+def case_fingerprint(study) -> dict:
     """The case's values (JSON-able): the checkpoint stores them by dotted key with their hash, so that
     ``--resume`` of a changed study names the keys that differ."""
     return study.model_dump(mode="json")
@@ -301,224 +295,13 @@ class AlphaMaxCdfKind(StudyKind):
             from aerostab.montecarlo.checkpoints import check_resumable
 
             for index, case in enumerate(cases):
-                check_resumable(context.checkpoint_dir / str(index), _fingerprint(case.study))
-        per_case = _run_cases(cases, context)
-        return _outputs([case.label for case in cases], per_case, [case.study for case in cases], context.final_dir)
+                check_resumable(context.checkpoint_dir / str(index), case_fingerprint(case.study))
+        from aerostab.study.kinds.alpha_max_cdf_run import kind_outputs, run_cases
+
+        per_case = run_cases(cases, context)
+        return kind_outputs([case.label for case in cases], per_case, [case.study for case in cases], context.final_dir)
 
     def plot(self, results_dir):
         from aerostab.plotting.alpha_max_cdf import plot_alpha_max_cdf
 
         return [plot_alpha_max_cdf(results_dir)]
-
-
-class _Stopped(Exception):
-    """Another case of the study failed or was interrupted: this one stops after its current chunk."""
-
-
-def _run_cases(cases, context: RunContext) -> list[dict]:
-    """Every case's ensemble: one after the other, or, on an executor that takes several runs at once
-    (``concurrent_runs`` of a Dask cluster), up to that many cases together from threads of this
-    driver, so that a sweep of small cases keeps every worker busy (the chunks of one case alone
-    leave workers idle at its end). Each case stores its own chunks; the results are those of one
-    process. When one case fails or Ctrl-C arrives, the others stop after their current chunk."""
-    at_once = min(len(cases), int(getattr(context.executor, "concurrent_runs", 1) or 1))
-    if at_once <= 1:
-        return [_run_case(index, case, context) for index, case in enumerate(cases)]
-    import threading
-    from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
-
-    stop = threading.Event()
-    with ThreadPoolExecutor(at_once, thread_name_prefix="aerostab-case") as pool:
-        running = [pool.submit(_run_case, index, case, context, stop) for index, case in enumerate(cases)]
-        try:
-            wait(running, return_when=FIRST_EXCEPTION)  # the first failure, not the first case, ends the wait
-            for future in running:  # a failed case first: its error raised while the others still run
-                if future.done() and future.exception() is not None:
-                    future.result()
-            return [future.result() for future in running]
-        except BaseException:  # a case failed, or Ctrl-C: the others stop after their chunk in flight
-            stop.set()
-            for future in running:
-                future.cancel()
-            raise
-
-
-def _run_case(index, case, context: RunContext, stop=None) -> dict:
-    """The case's ensemble, kept in its checkpoint's chunk files (read back a field at a time), and its law."""
-    from aerostab.montecarlo.driver import run_ensemble_stored
-    from aerostab.study.build import build_integrator, build_model, build_tip_off
-
-    study = case.study
-    model = build_model(study)
-    simulation, montecarlo = study.simulation, study.montecarlo
-    integrator = build_integrator(simulation)
-    store = run_ensemble_stored(
-        model,
-        build_tip_off(study.initial),
-        int(montecarlo.seed),
-        int(montecarlo.realisations),
-        float(simulation.horizon_s),
-        integrator,
-        chunk_size=montecarlo.chunk_size,
-        checkpoint_dir=context.checkpoint_dir / str(index),
-        resume=context.resume,
-        fingerprint=_fingerprint(study),
-        progress=context.progress,
-        executor=context.executor,
-        on_chunk=None if stop is None else functools.partial(_stop_if_set, stop),
-        progress_label=case.label if stop is not None else "realisations",
-    )
-    return dict(store=store, law=analytic_law(study))
-
-
-def _stop_if_set(stop, start, stop_position):
-    if stop.is_set():
-        raise _Stopped
-
-
-def _sorted_finished_alpha_max_deg(store) -> tuple[np.ndarray, np.ndarray]:
-    """α_max [deg] of the realisations of ``store`` that did not fail, sorted, and the failed flags.
-
-    One array of α_max in memory (8 bytes per realisation, converted and sorted in place) beside
-    the flags: the statistics of 10⁷ realisations fit in a driver of under 1 GiB."""
-    failed = store.field("failed")
-    alpha = store.field("alpha_max_rad")
-    if failed.any():
-        alpha = alpha[~failed]
-    np.rad2deg(alpha, out=alpha)
-    alpha.sort()
-    return alpha, failed
-
-
-def _padded_rows(stores, name, longest, fill, convert=None):
-    """A :class:`~aerostab.results.StreamedArray` [n_cases, longest, …] of field ``name`` of each store,
-    window by window in realisation order, ``fill`` past a shorter case's end."""
-    from aerostab.montecarlo.chunk_store import FIELDS
-    from aerostab.results import StreamedArray
-
-    shape, dtype = FIELDS[name]
-    dtype = np.float64 if convert is not None else dtype
-
-    def blocks():
-        for store in stores:
-            failed_windows = store.windows("failed") if convert is not None else None
-            for _, rows in store.windows(name):
-                if convert is not None:
-                    rows = convert(rows, next(failed_windows)[1])
-                yield rows
-            if longest > store.n_realisations:
-                yield np.full((longest - store.n_realisations, *shape), fill, dtype=dtype)
-
-    return StreamedArray(shape=(len(stores), longest, *shape), dtype=np.dtype(dtype), blocks=blocks)
-
-
-def _degrees(rows, failed):
-    return np.rad2deg(rows)
-
-
-def _degrees_where_finished(rows, failed):
-    degrees = np.rad2deg(rows)
-    degrees[failed] = np.nan
-    return degrees
-
-
-def _case_statistics(label, run, study) -> tuple[dict, dict]:
-    """(summary entry, curve columns) of one case (its α_max read from the store, then let go)."""
-    analytic = study.analytic
-    alpha_deg, failed = _sorted_finished_alpha_max_deg(run["store"])
-    law = run["law"]
-    n = int(alpha_deg.size)
-    entry = dict(
-        label=label,
-        realisations=int(failed.size),
-        failed=int(np.count_nonzero(failed)),
-        analytic_law=analytic.law,
-    )
-    grid = CURVE_GRID_DEG
-    analytic_curve = law["cdf"](np.deg2rad(grid)) if law is not None else np.full(grid.shape, np.nan)
-    if n:
-        quantiles = quantiles_with_ci(alpha_deg, probabilities=[float(p) for p in QUANTILES])
-        entry["alpha_max_deg_quantiles"] = {p: quantiles[float(p)][0] for p in QUANTILES}
-        entry["alpha_max_deg_quantile_ci"] = {
-            p: [finite_or_none(quantiles[float(p)][1]), finite_or_none(quantiles[float(p)][2])] for p in QUANTILES
-        }
-        alpha_rad = np.deg2rad(alpha_deg)  # sorted as well
-        # A spatial turn-over reaches 179.x°, never exactly 180°: with upper = π those realisations
-        # would count as "below 180°" and the distance would be the tumbling fraction again, so
-        # the comparison is on α < the tumbling threshold (tumblers then stay only in the denominator).
-        threshold = math.radians(analytic.tumbling_threshold_deg)
-        entry["ks_distance"] = sup_distance_below(alpha_rad, law["cdf"], upper=threshold) if law is not None else None
-        fraction, low, high = tumbling_fraction(alpha_rad, threshold_rad=threshold)
-        entry["tumbling_fraction"], entry["tumbling_fraction_ci"] = fraction, [low, high]
-        p, low, high = probability_below(alpha_deg, analytic.alpha_star_deg)
-        entry["p_below"] = dict(alpha_deg=analytic.alpha_star_deg, p=p, ci_low=low, ci_high=high)
-        empirical = np.searchsorted(alpha_deg, grid, side="right") / n  # alpha_deg is sorted
-        epsilon = dkw_band(n, DKW_CONFIDENCE)
-    else:
-        entry["alpha_max_deg_quantiles"] = dict.fromkeys(QUANTILES)
-        entry["alpha_max_deg_quantile_ci"] = {p: [None, None] for p in QUANTILES}
-        entry["ks_distance"] = None
-        entry["tumbling_fraction"], entry["tumbling_fraction_ci"] = None, [None, None]
-        entry["p_below"] = dict(alpha_deg=analytic.alpha_star_deg, p=None, ci_low=None, ci_high=None)
-        empirical, epsilon = np.full(grid.shape, np.nan), np.nan
-    entry["analytic_tumbling_fraction"] = 1.0 - float(law["cdf"](np.asarray([math.pi]))[0]) if law is not None else None
-    entry["analytic"] = {k: v for k, v in (law or {}).items() if k != "cdf"}
-    curves = dict(
-        label=np.full(grid.shape, label, dtype=object),
-        alpha_deg=grid,
-        analytic_cdf=analytic_curve,
-        empirical_cdf=empirical,
-        dkw_low=np.clip(empirical - epsilon, 0.0, 1.0),
-        dkw_high=np.clip(empirical + epsilon, 0.0, 1.0),
-    )
-    return entry, curves
-
-
-def _outputs(labels, per_case, studies, final_dir) -> KindOutputs:
-    from aerostab.results import SavedArrays
-
-    entries, curves = [], []
-    for label, run, study in zip(labels, per_case, studies, strict=True):
-        entry, curve = _case_statistics(label, run, study)
-        entries.append(entry)
-        curves.append(curve)
-    curves_table = {name: np.concatenate([c[name] for c in curves]) for name in curves[0]}
-    cases_table = dict(
-        label=np.array(labels, dtype=object),
-        realisations=np.array([e["realisations"] for e in entries]),
-        failed=np.array([e["failed"] for e in entries]),
-        **{
-            f"q{p.split('.')[1].ljust(2, '0')}_deg": np.array(
-                [nan_if_none(e["alpha_max_deg_quantiles"][p]) for e in entries]
-            )
-            for p in QUANTILES
-        },
-        ks_distance=np.array([nan_if_none(e["ks_distance"]) for e in entries]),
-        tumbling_fraction=np.array([nan_if_none(e["tumbling_fraction"]) for e in entries]),
-        analytic_tumbling_fraction=np.array([nan_if_none(e["analytic_tumbling_fraction"]) for e in entries]),
-        alpha_star_deg=np.array([e["p_below"]["alpha_deg"] for e in entries]),
-        p_below=np.array([nan_if_none(e["p_below"]["p"]) for e in entries]),
-        p_below_ci_low=np.array([nan_if_none(e["p_below"]["ci_low"]) for e in entries]),
-        p_below_ci_high=np.array([nan_if_none(e["p_below"]["ci_high"]) for e in entries]),
-        a_per_s2=np.array([nan_if_none(e["analytic"].get("a_per_s2")) for e in entries]),
-        c_per_s2=np.array([nan_if_none(e["analytic"].get("c_per_s2")) for e in entries]),
-        sigma_deg_s=np.array([nan_if_none(e["analytic"].get("sigma_deg_s")) for e in entries]),
-        rate_max_deg_s=np.array([nan_if_none(e["analytic"].get("rate_max_deg_s")) for e in entries]),
-    )
-    stores = [run["store"] for run in per_case]
-    longest = max(store.n_realisations for store in stores)
-    samples = dict(
-        alpha_max_deg=_padded_rows(stores, "alpha_max_rad", longest, np.nan, _degrees_where_finished),
-        case_labels=np.array(labels),
-        initial_rates_deg_s=_padded_rows(
-            stores, "initial_rates_rad_s", longest, np.nan, lambda rows, _: np.rad2deg(rows)
-        ),
-        failed=_padded_rows(stores, "failed", longest, False),
-    )
-    return KindOutputs(
-        summary=dict(n_cases=len(entries), cases=entries),
-        tables={"alpha_max_cdf_cases.csv": cases_table, "alpha_max_cdf_curves.csv": curves_table},
-        arrays=SavedArrays(final_dir / "samples.npz", tuple(samples)),  # read from the file: n may be 10⁷
-        npz={"samples.npz": samples},
-        seeds={label: int(study.montecarlo.seed) for label, study in zip(labels, studies, strict=True)},
-    )
