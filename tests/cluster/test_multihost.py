@@ -107,6 +107,7 @@ def test_two_processes_give_the_bits_of_one_and_the_worker_writes_nothing(tmp_pa
     assert "process 1 of 2" in err1 and "computed 4 chunks" in err1, err1
 
 
+@pytest.mark.slow  # 9 s of two JAX processes; the 2-process bit identity and the set-up errors stay in CI
 def test_an_error_in_the_worker_stops_the_run_on_every_process(tmp_path):
     # another XLA configuration on process 1 (this flag's value is XLA's default: only the text differs)
     flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_cpu_enable_fast_math=false".strip()

@@ -141,7 +141,10 @@ def test_stepping_until_the_horizon_needs_no_step_budget():
         A.simulate(model, result.history_state[0], 10.0, A.Integrator(until_horizon=True), keep_history=True)
 
 
-@pytest.mark.parametrize("corotation", [False, True], ids=["no-corotation", "corotation"])
+# corotation's case is slow (21 s cold): corotation against DOP853 stays in CI (test_angle_of_attack_matches_dop853)
+@pytest.mark.parametrize(
+    "corotation", [False, pytest.param(True, marks=pytest.mark.slow)], ids=["no-corotation", "corotation"]
+)
 def test_tsit5_alpha_max_and_fifth_order(corotation):
     """Tsitouras 5(4) landing on crossings (the Monte Carlo's method) against the same DOP853 reference.
 

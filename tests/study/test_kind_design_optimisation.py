@@ -125,6 +125,7 @@ def test_the_cli_refuses_a_bad_request_with_exit_2(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow  # 20 s cold: an error path of the optimiser, the feasible runs stay in CI
 def test_infeasible_bounds_are_reported_not_returned(tmp_path):
     study = _study(**{"design/variables/spacecraft.cp_offset_m": {"min": 0.002, "max": 0.01}})
     run = aerostab.run_study(study, out=tmp_path / "out")

@@ -201,6 +201,7 @@ def _noise_run(cyclogram, key):
     )
 
 
+@pytest.mark.slow  # 11 s cold; the Monte Carlo kinds' tests run vmapped lanes against their own realisations
 def test_vmap_over_keys_equals_separate_runs():
     """4 realisations with their sensor-noise keys, vmapped, equal 4 separate runs; the cyclogram is a
     jit argument (its leaves traced, its nominal lengths fix the structure)."""
@@ -236,6 +237,9 @@ def _final_energy(gain, dt_control_s):
     return run.kinetic_energy_J[-1]
 
 
+# 28 s cold: slow. Reverse mode through the loop; forward mode through it against central differences,
+# which the cyclogram synthesis uses, stays in CI (tests/unit/test_cyclogram_synthesis.py)
+@pytest.mark.slow
 def test_gradient_of_final_energy_matches_central_differences():
     """d T_final / d(gain, Δctr) by reverse mode against central differences (noise off, 6 cycles
     at 30 °/s, tanh saturation), with a step study: the discrepancy falls as δ² with the relative
