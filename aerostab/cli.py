@@ -86,11 +86,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--cluster",
         metavar="ADDRESS|local:N|jax",
-        help="run the chunks of an alpha_max_cdf Monte Carlo on several processes: local:N starts N Dask worker "
-        "processes here (shut down at the end), ADDRESS (tcp://HOST:PORT) uses a running Dask scheduler's workers "
-        "(both need aerostab[cluster]); jax: multi-host JAX, every process of the job runs this same command "
-        "(srun, or JAX_COORDINATOR_ADDRESS, AEROSTAB_NUM_PROCESSES, AEROSTAB_PROCESS_ID), process 0 writes the "
-        "results, the others compute chunks and write nothing; same results, bit for bit (docs/cluster.md)",
+        help="run the Monte Carlo chunks (alpha_max_cdf, design verification) on several processes: "
+        "local:N starts N Dask worker processes here (shut down at the end), ADDRESS (tcp://HOST:PORT) uses a "
+        "running Dask scheduler's workers (both need aerostab[cluster]); jax: multi-host JAX, every process of "
+        "the job runs this same command (srun, or JAX_COORDINATOR_ADDRESS, AEROSTAB_NUM_PROCESSES, "
+        "AEROSTAB_PROCESS_ID), process 0 writes the results, the others compute chunks and write nothing; same "
+        "results, bit for bit (docs/cluster.md)",
     )
     progress = run.add_mutually_exclusive_group()
     progress.add_argument("--progress", dest="progress", action="store_true", default=None, help="always show progress")
@@ -177,7 +178,7 @@ def _command_run(args, argv) -> int:
             if executor is not None and not executor.started:
                 print(
                     f"aerostab: --cluster: the {run.summary['kind']} kind ran in this process "
-                    "(the chunks of alpha_max_cdf's Monte Carlo run on a cluster)",
+                    "(the Monte Carlo chunks of alpha_max_cdf and of design verification run on a cluster)",
                     file=sys.stderr,
                 )
             elif multihost:

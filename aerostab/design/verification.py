@@ -35,11 +35,15 @@ def verify_design(
     realisations: int,
     seed: int,
     progress: bool | None = None,
+    executor=None,
 ) -> dict:
     """Plain Monte Carlo of the design ``values``: ``{realisations, seed, probability, ci_low, ci_high,
-    meets_requirement, failed, alpha_max_deg_q95, wall_time_s}``."""
+    meets_requirement, failed, alpha_max_deg_q95, wall_time_s}``. ``executor``: where its chunks run
+    (``--cluster``; ``None``: in this process), the same bits either way."""
     designed, tip = designed_model(model, tip_off, keys, values)
-    result = run_ensemble(designed, tip, int(seed), int(realisations), float(horizon_s), integrator, progress=progress)
+    result = run_ensemble(
+        designed, tip, int(seed), int(realisations), float(horizon_s), integrator, progress=progress, executor=executor
+    )
     alpha = np.rad2deg(np.asarray(result.alpha_max_rad, dtype=float))
     failed = np.asarray(result.failed, dtype=bool)
     meets = ~failed & np.isfinite(alpha) & (alpha < alpha_star_deg)

@@ -164,6 +164,7 @@ def run_design_case(case, context) -> dict:
             realisations=verification.realisations,
             seed=verification.seed,
             progress=show,
+            executor=context.executor,  # the verification's chunks run on --cluster when given
         )
 
     designs = []
