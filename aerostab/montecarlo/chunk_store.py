@@ -79,13 +79,12 @@ class EnsembleStore:
         in realisation order (the last window may be shorter)."""
         shape, dtype = FIELDS[name]
         n, window = self.n_realisations, self.window
-        for first in range(0, n, window):
-            last = min(first + window, n)
-            rows = np.empty((last - first, *shape), dtype=dtype)
-            for start, stop in self.bounds:
-                if first <= start < last:
-                    indices, values = self._read(start, stop, name)
-                    rows[indices - first] = values
+        per_window = window // self.chunk_size  # a window is whole chunks (schedule_window)
+        for w, first in enumerate(range(0, n, window)):
+            rows = np.empty((min(first + window, n) - first, *shape), dtype=dtype)
+            for start, stop in self.bounds[w * per_window : (w + 1) * per_window]:
+                indices, values = self._read(start, stop, name)
+                rows[indices - first] = values
             yield first, rows
 
     def field(self, name: str) -> np.ndarray:

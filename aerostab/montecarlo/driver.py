@@ -231,30 +231,29 @@ def _execute(run: _Run, options, keep: Callable[[np.ndarray, dict], None] | None
             if options["on_chunk"] is not None:
                 options["on_chunk"](start, stop)
 
+        def save(start, stop, indices, part):  # save_chunk looked up here: the tests replace it
+            if directory is not None:
+                save_chunk(directory, start, stop, indices, part)
+
         # A chunk's file is written by a second thread while the next chunk computes (both release
         # the GIL): at a tenth of an orbit the writing was 28 % of the driver's time. At most one
-        # file is in writing; it is finished before the next one starts, and on an error or Ctrl-C.
-        writer = None if directory is None else ThreadPoolExecutor(1, thread_name_prefix="aerostab-chunk-files")
-        writing = None
-        try:
-            for (start, stop, indices), part in finishing:
-                if keep is not None:
-                    keep(indices, part)
+        # file is in writing; the chunk counts as stored once it is written, and leaving the block
+        # (an error, Ctrl-C) waits for it: nothing computed is lost.
+        writing = None  # (future, start, stop, part) of the chunk whose file is being written
+        with ThreadPoolExecutor(1, thread_name_prefix="aerostab-chunk-files") as writer:
+            try:
+                for (start, stop, indices), part in finishing:
+                    if keep is not None:
+                        keep(indices, part)
+                    if writing is not None:
+                        writing[0].result()
+                        stored(*writing[1:])
+                    writing = (writer.submit(save, start, stop, indices, part), start, stop, part)
                 if writing is not None:
                     writing[0].result()
                     stored(*writing[1:])
-                    writing = None
-                if writer is None:
-                    stored(start, stop, part)
-                else:
-                    writing = (writer.submit(save_chunk, directory, start, stop, indices, part), start, stop, part)
-            if writing is not None:
-                writing[0].result()
-                stored(*writing[1:])
-        finally:  # an error or Ctrl-C here: the executor stops the chunks not yet done
-            getattr(finishing, "close", lambda: None)()
-            if writer is not None:
-                writer.shutdown(wait=True)  # a chunk in writing is finished: nothing computed is lost
+            finally:  # an error or Ctrl-C here: the executor stops the chunks not yet done
+                getattr(finishing, "close", lambda: None)()
         if len(run.computed) != len(chunks):  # an executor that lost chunks must not leave rows unset
             missing = sorted(set(todo) - set(run.computed))
             raise RuntimeError(

@@ -266,10 +266,14 @@ class ChunkJob:
 def job_batch_lanes(job: ChunkJob, n_devices: int) -> int:
     """The batch of ``job``'s chunks on ``n_devices`` devices of this process
     (:func:`~aerostab.montecarlo.lanes.batch_lanes`)."""
-    per_device = job.lanes_per_device
-    if per_device is None:
-        per_device = default_lanes_per_device(jax.default_backend())
-    return batch_lanes(job.chunk_size, n_devices, per_device)
+    return _batch_lanes_here(job.chunk_size, n_devices, job.lanes_per_device)
+
+
+def _batch_lanes_here(chunk_size: int, n_devices: int, lanes_per_device: int | None = None) -> int:
+    """:func:`~aerostab.montecarlo.lanes.batch_lanes` with ``None`` resolved to this process's backend default."""
+    if lanes_per_device is None:
+        lanes_per_device = default_lanes_per_device(jax.default_backend())
+    return batch_lanes(chunk_size, n_devices, lanes_per_device)
 
 
 class Chunk(NamedTuple):
@@ -348,7 +352,7 @@ def run_realisations(
     mesh = realisation_mesh(devices)
     n_devices = mesh.devices.size
     chunk = choose_chunk_size(max(len(indices), 2 * n_devices), n_devices) if chunk_size is None else int(chunk_size)
-    lanes = batch_lanes(chunk, n_devices, default_lanes_per_device(jax.default_backend()))
+    lanes = _batch_lanes_here(chunk, n_devices)
     placed = place(model, tip_off, seed, mesh)
     out = allocate_fields(len(indices))
     for start in range(0, len(indices), chunk):

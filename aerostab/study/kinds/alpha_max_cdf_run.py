@@ -105,36 +105,29 @@ def _sorted_finished_alpha_max_deg(store) -> tuple[np.ndarray, np.ndarray]:
     return alpha, failed
 
 
-def _padded_rows(stores, name, longest, fill, convert=None):
+def _padded_rows(stores, name, longest, *, degrees=False, nan_where_failed=False):
     """A :class:`~aerostab.results.StreamedArray` [n_cases, longest, …] of field ``name`` of each store,
-    window by window in realisation order, ``fill`` past a shorter case's end."""
+    window by window in realisation order: converted from radians with ``degrees``, NaN where a
+    realisation failed with ``nan_where_failed``, and past a shorter case's end NaN (False for flags)."""
     from aerostab.montecarlo.chunk_store import FIELDS
     from aerostab.results import StreamedArray
 
     shape, dtype = FIELDS[name]
-    dtype = np.float64 if convert is not None else dtype
+    fill = False if dtype == np.bool_ else np.nan
 
     def blocks():
         for store in stores:
-            failed_windows = store.windows("failed") if convert is not None else None
+            failed = store.windows("failed") if nan_where_failed else None
             for _, rows in store.windows(name):
-                if convert is not None:
-                    rows = convert(rows, next(failed_windows)[1])
+                if degrees:
+                    rows = np.rad2deg(rows)
+                if failed is not None:
+                    rows[next(failed)[1]] = np.nan
                 yield rows
             if longest > store.n_realisations:
                 yield np.full((longest - store.n_realisations, *shape), fill, dtype=dtype)
 
     return StreamedArray(shape=(len(stores), longest, *shape), dtype=np.dtype(dtype), blocks=blocks)
-
-
-def _degrees(rows, failed):
-    return np.rad2deg(rows)
-
-
-def _degrees_where_finished(rows, failed):
-    degrees = np.rad2deg(rows)
-    degrees[failed] = np.nan
-    return degrees
 
 
 def _case_statistics(label, run, study) -> tuple[dict, dict]:
@@ -223,12 +216,10 @@ def kind_outputs(labels, per_case, studies, final_dir) -> KindOutputs:
     stores = [run["store"] for run in per_case]
     longest = max(store.n_realisations for store in stores)
     samples = dict(
-        alpha_max_deg=_padded_rows(stores, "alpha_max_rad", longest, np.nan, _degrees_where_finished),
+        alpha_max_deg=_padded_rows(stores, "alpha_max_rad", longest, degrees=True, nan_where_failed=True),
         case_labels=np.array(labels),
-        initial_rates_deg_s=_padded_rows(
-            stores, "initial_rates_rad_s", longest, np.nan, lambda rows, _: np.rad2deg(rows)
-        ),
-        failed=_padded_rows(stores, "failed", longest, False),
+        initial_rates_deg_s=_padded_rows(stores, "initial_rates_rad_s", longest, degrees=True),
+        failed=_padded_rows(stores, "failed", longest),
     )
     return KindOutputs(
         summary=dict(n_cases=len(entries), cases=entries),
