@@ -27,7 +27,8 @@ time), not a collective, so process 0 may run a kind without chunks for hours; i
 collective waits at most one chunk's compute time. A process that dies ends the others (JAX's
 coordination service aborts them).
 
-Limits: the Monte Carlo ensembles (alpha_max_cdf, design verification) only; a round is as slow as
+Limits: the chunked runs (the ensembles of alpha_max_cdf and design verification, the envelopes of
+resonance_map; each job's ``output_fields`` give its rows) only; a round is as slow as
 its slowest chunk; tested with 2 CPU processes on one host (loopback), never on a SLURM or GPU
 cluster. The job's environment and the checks before joining are :mod:`aerostab.cluster.multihost_join`. Uses
 ``jax._src.distributed.global_state`` (as ``jax.experimental.multihost_utils`` does) for the
@@ -74,27 +75,36 @@ def _first_line(error) -> str:
     return f"{type(error).__name__}: {text[0] if text else ''}"
 
 
-def _row_bytes(chunk_size: int) -> int:
+def _layout(job) -> tuple:
+    """``(chunk size, ((name, shape, dtype), …))`` of the rows of ``job``'s chunks (its
+    ``output_fields``): plain data, sent beside the pickled job, so that a worker that cannot unpickle
+    the job still knows its rows' size."""
     import numpy as np
 
-    from aerostab.montecarlo.ensemble import FIELDS
+    fields = tuple((name, tuple(shape), np.dtype(dtype).str) for name, (shape, dtype) in job.output_fields().items())
+    return int(job.chunk_size), fields
 
-    per_realisation = sum(math.prod(shape) * np.dtype(dtype).itemsize for shape, dtype in FIELDS.values())
+
+def _row_bytes(layout) -> int:
+    import numpy as np
+
+    chunk_size, fields = layout
+    per_realisation = sum(math.prod(shape) * np.dtype(dtype).itemsize for _, shape, dtype in fields)
     return 8 * _HEADER + int(chunk_size) * per_realisation
 
 
-def _pack(status: int, chunk_size: int, arrays=None, count=0, compute_s=0.0, compile_events=0, text=""):
-    """One process's row of a round: the header words, then each field padded to ``chunk_size`` rows."""
+def _pack(status: int, layout, arrays=None, count=0, compute_s=0.0, compile_events=0, text=""):
+    """One process's row of a round: the header words, then each field of ``layout`` (:func:`_layout`)
+    padded to the chunk size's rows."""
     import numpy as np
 
-    from aerostab.montecarlo.ensemble import FIELDS
-
-    row = np.zeros(_row_bytes(chunk_size), dtype=np.uint8)
+    chunk_size, fields = layout
+    row = np.zeros(_row_bytes(layout), dtype=np.uint8)
     header = np.array([status, count, round(compute_s * 1e9), compile_events], dtype=np.int64)
     row[: 8 * _HEADER] = header.view(np.uint8)
     at = 8 * _HEADER
     if arrays is not None:
-        for name, (shape, dtype) in FIELDS.items():
+        for name, shape, dtype in fields:
             size = int(chunk_size) * math.prod(shape) * np.dtype(dtype).itemsize
             values = np.ascontiguousarray(arrays[name], dtype=dtype).view(np.uint8).reshape(-1)
             row[at : at + values.size] = values
@@ -105,18 +115,17 @@ def _pack(status: int, chunk_size: int, arrays=None, count=0, compute_s=0.0, com
     return row
 
 
-def _unpack(row, chunk_size: int) -> tuple[dict, dict | None, str]:
+def _unpack(row, layout) -> tuple[dict, dict | None, str]:
     """``(header, arrays, text)`` of a row of :func:`_pack` (arrays for a finished chunk, text for an error)."""
     import numpy as np
 
-    from aerostab.montecarlo.ensemble import FIELDS
-
+    chunk_size, fields = layout
     words = row[: 8 * _HEADER].view(np.int64)
     header = dict(status=int(words[0]), count=int(words[1]), compute_s=words[2] / 1e9, compile_events=int(words[3]))
     at, count = 8 * _HEADER, header["count"]
     if header["status"] == _DONE:
         arrays = {}
-        for name, (shape, dtype) in FIELDS.items():
+        for name, shape, dtype in fields:
             itemsize = math.prod(shape) * np.dtype(dtype).itemsize
             arrays[name] = row[at : at + count * itemsize].view(dtype).reshape(count, *shape).copy()
             at += int(chunk_size) * itemsize
@@ -163,9 +172,9 @@ class _HeldSignals:
 class _Run:
     """One run as every process sees it: its job, chunks and this process's share of each round."""
 
-    def __init__(self, host, job, chunk_size: int, chunks, error=None):
+    def __init__(self, host, job, layout, chunks, error=None):
         self.host, self.job, self.chunks, self.error = host, job, list(chunks), error
-        self.chunk_size = int(chunk_size)
+        self.layout = layout  # _layout(job), known without unpickling the job
         self.rounds = -(-len(self.chunks) // host.process_count)
         self._placed = None
 
@@ -173,12 +182,12 @@ class _Run:
         """This process's row of round ``r``: its chunk computed, nothing (no chunk left), or its error."""
         from aerostab.cluster.worker import compile_events
 
-        chunk_size = self.chunk_size
+        layout = self.layout
         if self.error is not None:
-            return _pack(_FAILED, chunk_size, text=self._describe(self.error))
+            return _pack(_FAILED, layout, text=self._describe(self.error))
         position = r * self.host.process_count + self.host.process_index
         if position >= len(self.chunks):
-            return _pack(_IDLE, chunk_size)
+            return _pack(_IDLE, layout)
         chunk = self.chunks[position]
         try:
             from aerostab.montecarlo.ensemble import job_batch_lanes, place, realisation_mesh, run_job_chunk
@@ -192,11 +201,11 @@ class _Run:
             arrays = run_job_chunk(placed, self.job, chunk.indices, lanes)
         except Exception as error:  # noqa: BLE001 - it travels to process 0, which raises it
             self.error = error
-            return _pack(_FAILED, chunk_size, text=self._describe(error))
+            return _pack(_FAILED, layout, text=self._describe(error))
         self.host.chunks_computed += 1
         return _pack(
             _DONE,
-            chunk_size,
+            layout,
             arrays,
             count=len(chunk.indices),
             compute_s=time.perf_counter() - started,
@@ -434,9 +443,10 @@ class MultiHost:  # a ChunkExecutor (duck-typed: importing this module imports n
         listed = [(int(chunk.start), int(chunk.stop), chunk.indices) for chunk in chunks]
         # the job pickled apart: a worker that cannot unpickle it still knows the rows' size and count
         packed = pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL)
-        message = (backend_signature(), int(job.chunk_size), packed, listed)
+        layout = _layout(job)
+        message = (backend_signature(), layout, packed, listed)
         self._send(_RUN, pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
-        run = _Run(self, job, job.chunk_size, chunks)
+        run = _Run(self, job, layout, chunks)
         waiting = 0  # the round whose gather the workers join next (None: they left the run)
         seen, held = set(), _HeldSignals()
         try:
@@ -447,7 +457,7 @@ class MultiHost:  # a ChunkExecutor (duck-typed: importing this module imports n
                     rows = process_allgather(row)
                 waiting = r + 1 if r + 1 < run.rounds else None
                 held.deliver()
-                decoded = [_unpack(rows[k], job.chunk_size) for k in range(self.process_count)]
+                decoded = [_unpack(rows[k], layout) for k in range(self.process_count)]
                 failures = [text for header, _, text in decoded if header["status"] == _FAILED]
                 if failures:
                     waiting = None
@@ -466,7 +476,7 @@ class MultiHost:  # a ChunkExecutor (duck-typed: importing this module imports n
         finally:
             if waiting is not None:  # stopped between rounds (an error, Ctrl-C): the workers end the run too
                 with held:
-                    process_allgather(_pack(_ABORT, job.chunk_size))
+                    process_allgather(_pack(_ABORT, layout))
                 held.deliver()
 
     def serve(self) -> int:
@@ -484,7 +494,7 @@ class MultiHost:  # a ChunkExecutor (duck-typed: importing this module imports n
                 command, payload = self._receive()
                 if command == _STOP:
                     break
-                signature, chunk_size, packed, listed = pickle.loads(payload)
+                signature, layout, packed, listed = pickle.loads(payload)
                 job = error = None
                 try:
                     check_backend(None, signature)  # configured at start(): compares only
@@ -492,7 +502,7 @@ class MultiHost:  # a ChunkExecutor (duck-typed: importing this module imports n
                 except Exception as failure:  # noqa: BLE001 - it travels to process 0 in this run's rows
                     error = failure
                 self.runs += 1
-                self._work(_Run(self, job, chunk_size, _chunks(listed), error))
+                self._work(_Run(self, job, layout, _chunks(listed), error))
         finally:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)

@@ -262,6 +262,15 @@ class ChunkJob:
     #: (:func:`~aerostab.montecarlo.lanes.default_lanes_per_device`); 0, the whole chunk at once.
     lanes_per_device: int | None = None
 
+    def output_fields(self) -> dict[str, tuple[tuple, type]]:
+        """Name → (shape per realisation, dtype) of what a chunk returns: :data:`FIELDS` here (another
+        job, e.g. :class:`aerostab.montecarlo.envelopes.EnvelopeJob`, returns its own)."""
+        return FIELDS
+
+    def run_chunk(self, placed: _Placed, indices: np.ndarray, lanes: int) -> dict[str, np.ndarray]:
+        """The arrays of :meth:`output_fields` of realisations ``indices``, in batches of ``lanes`` on ``placed``."""
+        return _run_lanes(placed, indices, lanes, self.horizon_s, self.integrator)
+
 
 def job_batch_lanes(job: ChunkJob, n_devices: int) -> int:
     """The batch of ``job``'s chunks on ``n_devices`` devices of this process
@@ -285,8 +294,9 @@ class Chunk(NamedTuple):
 
 
 def run_job_chunk(placed: _Placed, job: ChunkJob, indices: np.ndarray, lanes: int) -> dict[str, np.ndarray]:
-    """The results of one chunk of ``job`` (numpy arrays of :data:`FIELDS`), on ``placed``'s mesh."""
-    return _run_lanes(placed, indices, lanes, job.horizon_s, job.integrator)
+    """The results of one chunk of ``job`` (numpy arrays of its :meth:`~ChunkJob.output_fields`), on
+    ``placed``'s mesh: what every executor calls (the cluster tests slow it down in the workers)."""
+    return job.run_chunk(placed, indices, lanes)
 
 
 class ChunkExecutor:
@@ -308,7 +318,7 @@ class InProcess(ChunkExecutor):
         placed = place(job.model, job.tip_off, job.seed, self.mesh)
         lanes = job_batch_lanes(job, int(self.mesh.devices.size))
         for chunk in chunks:
-            yield chunk, _run_lanes(placed, chunk.indices, lanes, job.horizon_s, job.integrator)
+            yield chunk, run_job_chunk(placed, job, chunk.indices, lanes)
 
 
 def allocate_fields(n: int) -> dict[str, np.ndarray]:

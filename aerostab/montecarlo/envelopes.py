@@ -14,9 +14,12 @@ as the ensemble), from the state the window before ended in. A lane whose state 
 that it cannot stall the batch; its windows from the failure on are NaN and it is flagged ``failed``.
 
 Realisations are drawn as the ensemble draws them (:mod:`aerostab.montecarlo.dispersions`:
-realisation ``i`` depends only on the seed, the stream and ``i``) and integrated in chunks of whole
+realisation ``i`` depends only on the seed, the stream and ``i``) and integrated in batches of whole
 vector registers sharded over the devices (:func:`aerostab.montecarlo.ensemble.shard_lanes`), so a
-realisation's envelope does not depend on the chunk it ran in.
+realisation's envelope does not depend on the chunk or batch it ran in.
+
+:class:`EnvelopeJob` is such a run as a :class:`~aerostab.montecarlo.ensemble.ChunkJob`: any chunk
+executor (in process, ``--cluster``) runs its chunks as it runs the ensemble's.
 """
 
 import dataclasses
@@ -26,7 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from aerostab import compilation
-from aerostab.montecarlo.ensemble import initial_lanes, shard_lanes
+from aerostab.montecarlo.ensemble import ChunkJob, initial_lanes, shard_lanes
 from aerostab.simulate import Integrator, simulate
 
 #: Bytes kept per realisation and window (α max and the altitude, float64).
@@ -76,3 +79,30 @@ def chunk_envelopes(placed, indices, lanes: int, window_s: float, n_windows: int
     out = _windowed_sharded_jit(placed.mesh, placed.model, y0, float(window_s), int(n_windows), integrator)
     out = jax.device_get(dict(out, initial_rates_rad_s=rates))
     return {name: np.asarray(values)[:count] for name, values in out.items()}
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class EnvelopeJob(ChunkJob):
+    """The envelopes of a run as chunks (picklable, for the executors): ``n_windows`` windows of
+    ``window_s`` [s] each, ``horizon_s`` their sum. A chunk runs in batches of ``lanes`` (the
+    executor's :func:`~aerostab.montecarlo.ensemble.job_batch_lanes`), one compiled program for all."""
+
+    window_s: float = dataclasses.field(kw_only=True)
+    n_windows: int = dataclasses.field(kw_only=True)
+
+    def output_fields(self) -> dict[str, tuple[tuple, type]]:
+        windows = (int(self.n_windows),)
+        return {
+            "alpha_max_rad": (windows, np.float64),
+            "altitude_m": (windows, np.float64),
+            "failed": ((), np.bool_),
+            "initial_rates_rad_s": ((3,), np.float64),
+        }
+
+    def run_chunk(self, placed, indices, lanes: int) -> dict[str, np.ndarray]:
+        indices = np.asarray(indices, dtype=np.int64)
+        parts = [
+            chunk_envelopes(placed, indices[k : k + lanes], lanes, self.window_s, self.n_windows, self.integrator)
+            for k in range(0, len(indices), lanes)
+        ]
+        return parts[0] if len(parts) == 1 else {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}

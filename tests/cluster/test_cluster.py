@@ -1,7 +1,7 @@
 """``--cluster`` on a local Dask cluster of 2 worker processes: the same bits as one process, a killed
 worker retried, an interrupted driver resumed, one compilation per worker, the cases of a sweep at
-once. The reference is always the same study run in this process (the single-process path), never
-recorded outputs.
+once, the roll rates of a resonance map. The reference is always the same study run in this process
+(the single-process path), never recorded outputs.
 
 The cluster scenarios share one cluster and run in one test function: pytest-xdist's worksteal
 scheduler (the suite's ``-n auto``) may split a module's tests over its workers, and each would then
@@ -178,6 +178,36 @@ def check_sweep_cases_at_once(cluster, tmp_path):
     assert_same_samples(samples(on_cluster.out_dir), reference, "two cases at once")
 
 
+def _resonance_map_study():
+    """A short descent of studies/resonance_map.yaml: 2 roll rates × 2 chunks (those of
+    tests/study/test_kind_resonance_map.py, so that its compiled programs come from the tests' cache)."""
+    path = os.path.join(os.path.dirname(__file__), "..", "..", "studies", "resonance_map.yaml")
+    with open(path, encoding="utf-8") as handle:
+        study = yaml.safe_load(handle)
+    study["simulation"] = {"horizon_s": 6000.0, "step_s": 2.0}
+    study["montecarlo"] = {"realisations": 12, "seed": 3, "chunk_size": 8}
+    study["initial"]["rates"]["sigma_deg_s"] = 0.6
+    study["resonance_map"].update(roll_rates_deg_s=[0.1, 0.4], alpha_star_deg=60.0, window_s=1000.0)
+    return study
+
+
+def check_resonance_map(cluster, tmp_path):
+    """(f) the roll rates of a resonance map as runs of envelope chunks on the cluster, at once: the
+    per-realisation table of one process, bit for bit."""
+    from aerostab.results import read_table
+
+    table = "resonance_map_realisations.csv"
+    reference = read_table(aerostab.run_study(_resonance_map_study(), out=tmp_path / "map-reference").out_dir / table)
+    before = len(cluster.tasks)
+    on_cluster = aerostab.run_study(_resonance_map_study(), out=tmp_path / "map", executor=cluster)
+    tasks = cluster.tasks[before:]
+    assert sorted((start, stop) for start, stop, _ in tasks) == [(0, 8), (8, 12), (12, 20), (20, 24)]
+    got = read_table(on_cluster.out_dir / table)
+    assert sorted(got) == sorted(reference)
+    for name, values in reference.items():
+        assert np.array_equal(got[name], values, equal_nan=values.dtype.kind == "f"), name
+
+
 def test_cluster_runs_give_the_bits_of_one_process(tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
     reference = samples(aerostab.run_study(copy.deepcopy(STUDY), out=tmp_path / "reference").out_dir)
@@ -190,6 +220,7 @@ def test_cluster_runs_give_the_bits_of_one_process(tmp_path, capsys, monkeypatch
         check_resume(cluster, reference, tmp_path, monkeypatch)
         check_compiles_once(cluster, tmp_path)
         check_sweep_cases_at_once(cluster, tmp_path)
+        check_resonance_map(cluster, tmp_path)
     assert not cluster.started
 
 

@@ -23,39 +23,16 @@ from aerostab.study.kinds.alpha_max_cdf import (
     case_fingerprint,
 )
 from aerostab.study.kinds.base import KindOutputs, RunContext
+from aerostab.study.kinds.concurrent_runs import run_together, runs_at_once, stop_if_set
 from aerostab.study.kinds.values import finite_or_none, nan_if_none
-
-
-class _Stopped(Exception):
-    """Another case of the study failed or was interrupted: this one stops after its current chunk."""
 
 
 def run_cases(cases, context: RunContext) -> list[dict]:
     """Every case's ensemble: one after the other, or, on an executor that takes several runs at once
-    (``concurrent_runs`` of a Dask cluster), up to that many cases together from threads of this
-    driver, so that a sweep of small cases keeps every worker busy (the chunks of one case alone
-    leave workers idle at its end). Each case stores its own chunks; the results are those of one
-    process. When one case fails or Ctrl-C arrives, the others stop after their current chunk."""
-    at_once = min(len(cases), int(getattr(context.executor, "concurrent_runs", 1) or 1))
-    if at_once <= 1:
-        return [_run_case(index, case, context) for index, case in enumerate(cases)]
-    import threading
-    from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
-
-    stop = threading.Event()
-    with ThreadPoolExecutor(at_once, thread_name_prefix="aerostab-case") as pool:
-        running = [pool.submit(_run_case, index, case, context, stop) for index, case in enumerate(cases)]
-        try:
-            wait(running, return_when=FIRST_EXCEPTION)  # the first failure, not the first case, ends the wait
-            for future in running:  # a failed case first: its error raised while the others still run
-                if future.done() and future.exception() is not None:
-                    future.result()
-            return [future.result() for future in running]
-        except BaseException:  # a case failed, or Ctrl-C: the others stop after their chunk in flight
-            stop.set()
-            for future in running:
-                future.cancel()
-            raise
+    (a Dask cluster), up to that many cases together (:mod:`aerostab.study.kinds.concurrent_runs`), so
+    that a sweep of small cases keeps every worker busy. Each case stores its own chunks."""
+    runs = [functools.partial(_run_case, index, case, context) for index, case in enumerate(cases)]
+    return run_together(runs, runs_at_once(context.executor))
 
 
 def _run_case(index, case, context: RunContext, stop=None) -> dict:
@@ -80,15 +57,10 @@ def _run_case(index, case, context: RunContext, stop=None) -> dict:
         fingerprint=case_fingerprint(study),
         progress=context.progress,
         executor=context.executor,
-        on_chunk=None if stop is None else functools.partial(_stop_if_set, stop),
+        on_chunk=None if stop is None else lambda start, stop_position: stop_if_set(stop),
         progress_label=case.label if stop is not None else "realisations",
     )
     return dict(store=store, law=analytic_law(study))
-
-
-def _stop_if_set(stop, start, stop_position):
-    if stop.is_set():
-        raise _Stopped
 
 
 def _sorted_finished_alpha_max_deg(store) -> tuple[np.ndarray, np.ndarray]:

@@ -24,7 +24,8 @@ realisations above ``resonance_map.clear_down_to_km``), beside the closed form's
 smallest critical rate at the start altitude: a smaller roll rate meets no curve during the descent).
 
 Each (roll rate, chunk of realisations) is kept in the checkpoint folder as it finishes, so
-``--resume`` continues an interrupted map.
+``--resume`` continues an interrupted map. The chunks run on ``--cluster`` when given, up to four
+roll rates at once (:mod:`aerostab.study.kinds.resonance_map_run`), with the bits of one process.
 """
 
 import math

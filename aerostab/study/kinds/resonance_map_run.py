@@ -1,6 +1,7 @@
 """How one case of the ``resonance_map`` kind runs: chunks of envelopes per roll rate, checkpointed, then
 judged (:mod:`aerostab.study.kinds.resonance_map` says what is measured)."""
 
+import functools
 import math
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from aerostab.montecarlo.checkpoints import (
 )
 from aerostab.montecarlo.statistics import clopper_pearson
 from aerostab.resonance_detection import first_envelope_jump, first_exceedance
+from aerostab.study.kinds.concurrent_runs import run_together, runs_at_once, stop_if_set
 from aerostab.study.kinds.resonance import (
     altitude_grid,
     critical_altitudes,
@@ -56,12 +58,16 @@ def _chunk_bounds(n: int, chunk: int, n_rolls: int) -> list[tuple[int, int]]:
 
 
 def _envelopes(case, index: int, context, bar) -> dict[str, np.ndarray]:
-    """Every roll rate's envelopes: arrays ``(roll rates, realisations, …)``, from checkpoints or computed."""
+    """Every roll rate's envelopes: arrays ``(roll rates, realisations, …)``, from checkpoints or computed.
+
+    Each roll rate is a run of :class:`~aerostab.montecarlo.envelopes.EnvelopeJob` chunks on the
+    executor (``--cluster``, else this process); on a cluster several roll rates run at once
+    (:mod:`aerostab.study.kinds.concurrent_runs`). Every chunk is checkpointed as it arrives."""
     import equinox as eqx
     import jax.numpy as jnp
 
-    from aerostab.montecarlo.ensemble import lanes_per_chunk, place, realisation_mesh
-    from aerostab.montecarlo.envelopes import chunk_envelopes
+    from aerostab.montecarlo.ensemble import Chunk, InProcess, realisation_mesh
+    from aerostab.montecarlo.envelopes import EnvelopeJob
     from aerostab.study.build import build_integrator, build_model, build_tip_off
 
     study = case.study
@@ -99,20 +105,35 @@ def _envelopes(case, index: int, context, bar) -> dict[str, np.ndarray]:
         store(start, stop, part)
         bar.update(1)
 
-    model, integrator = build_model(study), build_integrator(study.simulation)
-    tip_off = build_tip_off(study.initial)
-    mesh = realisation_mesh()
-    lanes = lanes_per_chunk(chunk, int(mesh.devices.size))
-    placed = {}
+    remaining: dict[int, list] = {}
     for start, stop in sorted(todo + redo):
         j, a = divmod(start, n)
-        if j not in placed:
-            rolled = eqx.tree_at(lambda t: t.rates.roll_rad_s, tip_off, jnp.asarray(np.deg2rad(rolls[j])))
-            placed[j] = place(model, rolled, int(study.montecarlo.seed), mesh)
-        part = chunk_envelopes(placed[j], np.arange(a, a + stop - start), lanes, window_s, n_windows, integrator)
-        save_chunk(folder, start, stop, np.arange(start, stop), part)
-        store(start, stop, part)
-        bar.update(1)
+        remaining.setdefault(j, []).append(Chunk(start, stop, np.arange(a, a + stop - start, dtype=np.int64)))
+    if not remaining:
+        return out
+    model, integrator = build_model(study), build_integrator(study.simulation)
+    tip_off = build_tip_off(study.initial)
+    executor = context.executor or InProcess(realisation_mesh())
+
+    def run_roll_rate(j, stop_event):
+        rolled = eqx.tree_at(lambda t: t.rates.roll_rad_s, tip_off, jnp.asarray(np.deg2rad(rolls[j])))
+        job = EnvelopeJob(
+            model=model,
+            tip_off=rolled,
+            seed=int(study.montecarlo.seed),
+            chunk_size=chunk,
+            horizon_s=window_s * n_windows,
+            integrator=integrator,
+            window_s=window_s,
+            n_windows=n_windows,
+        )
+        for computed, part in executor.map_chunks(job, remaining[j]):
+            save_chunk(folder, computed.start, computed.stop, np.arange(computed.start, computed.stop), part)
+            store(computed.start, computed.stop, part)
+            bar.update(1)
+            stop_if_set(stop_event)
+
+    run_together([functools.partial(run_roll_rate, j) for j in sorted(remaining)], runs_at_once(context.executor))
     return out
 
 
