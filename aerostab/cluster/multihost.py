@@ -15,12 +15,13 @@ writes results and checkpoints. The others :meth:`~MultiHost.serve` and write no
 A run (:meth:`MultiHost.map_chunks`): process 0 broadcasts the pickled job and chunk list
 (``broadcast_one_to_all``: length, then bytes as padded uint8). In round ``r`` process ``k``
 computes chunk ``r·P + k`` on its local mesh (placed once per run: one compilation per shape and
-process); one ``process_allgather`` of fixed-size byte rows (each chunk's arrays padded to the
-chunk size) brings the round to process 0, which yields it: its memory holds one round beyond the
-ensemble's arrays. An error in any process travels in its row and ends the run everywhere (process
-0 raises it); an error or Ctrl-C on process 0 between rounds sends an "abort" row. SIGINT/SIGTERM
-on process 0 wait for the end of a collective; workers ignore them (srun signals every task).
-:meth:`MultiHost.close` broadcasts "stop" and shuts the runtime down; the workers exit 0.
+process); one ``process_allgather`` of fixed-size byte rows (each chunk's arrays padded to the chunk
+size, :mod:`aerostab.cluster.multihost_rows`) brings the round to process 0, which yields it: its
+memory holds one round beyond the ensemble's arrays. An error in any process travels in its row and
+ends the run everywhere (process 0 raises it); an error or Ctrl-C on process 0 between rounds sends
+an "abort" row. SIGINT/SIGTERM on process 0 wait for the end of a collective; workers ignore them
+(srun signals every task). :meth:`MultiHost.close` broadcasts "stop" and shuts the runtime down; the
+workers exit 0.
 
 Waits. Between runs a worker polls the coordinator's key-value store (:data:`IDLE_POLL_S` at a
 time), not a collective, so process 0 may run a kind without chunks for hours; inside a run a
@@ -28,7 +29,8 @@ collective waits at most one chunk's compute time. A process that dies ends the 
 coordination service aborts them).
 
 Limits: the chunked runs (the ensembles of alpha_max_cdf and design verification, the envelopes of
-resonance_map; each job's ``output_fields`` give its rows) only; a round is as slow as
+resonance_map; each job's ``output_fields`` give its rows) only: a job without fixed output shapes
+(the magnetic kinds' records) runs on process 0 alone; a round is as slow as
 its slowest chunk; tested with 2 CPU processes on one host (loopback), never on a SLURM or GPU
 cluster. The job's environment and the checks before joining are :mod:`aerostab.cluster.multihost_join`. Uses
 ``jax._src.distributed.global_state`` (as ``jax.experimental.multihost_utils`` does) for the
@@ -36,7 +38,6 @@ process index and the key-value store. Importing this module imports no JAX.
 """
 
 import hashlib
-import math
 import os
 import pickle
 import signal
@@ -56,6 +57,7 @@ from aerostab.cluster.multihost_join import (  # noqa: F401 - re-exported: the j
     distributed_parameters,
     slurm_gpu_ids,
 )
+from aerostab.cluster.multihost_rows import ABORT, DONE, FAILED, HEADER_WORDS, IDLE, layout_of, pack, unpack
 from aerostab.cluster.options import ClusterConnectionError
 
 #: A worker's wait for process 0's next message, one key-value look-up at a time [s].
@@ -65,74 +67,12 @@ JOIN_NOTICE_S = 10
 
 _PREFIX = "aerostab/multihost"
 _RUN, _STOP = 1, 2  # messages of process 0
-_IDLE, _DONE, _FAILED, _ABORT = 0, 1, 2, 3  # the status word of a round's row
-_HEADER = 4  # int64 words of a row: status, realisations, compute time [ns], compile events
 _MIN_MESSAGE_BYTES = 4096  # a message's bytes are padded to a power of two: a few compiled shapes only
 
 
 def _first_line(error) -> str:
     text = str(error).strip().splitlines()
     return f"{type(error).__name__}: {text[0] if text else ''}"
-
-
-def _layout(job) -> tuple:
-    """``(chunk size, ((name, shape, dtype), …))`` of the rows of ``job``'s chunks (its
-    ``output_fields``): plain data, sent beside the pickled job, so that a worker that cannot unpickle
-    the job still knows its rows' size."""
-    import numpy as np
-
-    fields = tuple((name, tuple(shape), np.dtype(dtype).str) for name, (shape, dtype) in job.output_fields().items())
-    return int(job.chunk_size), fields
-
-
-def _row_bytes(layout) -> int:
-    import numpy as np
-
-    chunk_size, fields = layout
-    per_realisation = sum(math.prod(shape) * np.dtype(dtype).itemsize for _, shape, dtype in fields)
-    return 8 * _HEADER + int(chunk_size) * per_realisation
-
-
-def _pack(status: int, layout, arrays=None, count=0, compute_s=0.0, compile_events=0, text=""):
-    """One process's row of a round: the header words, then each field of ``layout`` (:func:`_layout`)
-    padded to the chunk size's rows."""
-    import numpy as np
-
-    chunk_size, fields = layout
-    row = np.zeros(_row_bytes(layout), dtype=np.uint8)
-    header = np.array([status, count, round(compute_s * 1e9), compile_events], dtype=np.int64)
-    row[: 8 * _HEADER] = header.view(np.uint8)
-    at = 8 * _HEADER
-    if arrays is not None:
-        for name, shape, dtype in fields:
-            size = int(chunk_size) * math.prod(shape) * np.dtype(dtype).itemsize
-            values = np.ascontiguousarray(arrays[name], dtype=dtype).view(np.uint8).reshape(-1)
-            row[at : at + values.size] = values
-            at += size
-    elif text:
-        encoded = text.encode("utf-8", errors="replace")[: row.size - at]
-        row[at : at + len(encoded)] = np.frombuffer(encoded, dtype=np.uint8)
-    return row
-
-
-def _unpack(row, layout) -> tuple[dict, dict | None, str]:
-    """``(header, arrays, text)`` of a row of :func:`_pack` (arrays for a finished chunk, text for an error)."""
-    import numpy as np
-
-    chunk_size, fields = layout
-    words = row[: 8 * _HEADER].view(np.int64)
-    header = dict(status=int(words[0]), count=int(words[1]), compute_s=words[2] / 1e9, compile_events=int(words[3]))
-    at, count = 8 * _HEADER, header["count"]
-    if header["status"] == _DONE:
-        arrays = {}
-        for name, shape, dtype in fields:
-            itemsize = math.prod(shape) * np.dtype(dtype).itemsize
-            arrays[name] = row[at : at + count * itemsize].view(dtype).reshape(count, *shape).copy()
-            at += int(chunk_size) * itemsize
-        return header, arrays, ""
-    if header["status"] != _FAILED:
-        return header, None, ""
-    return header, None, bytes(row[at:]).rstrip(b"\0").decode("utf-8", errors="replace")
 
 
 class _HeldSignals:
@@ -174,7 +114,7 @@ class _Run:
 
     def __init__(self, host, job, layout, chunks, error=None):
         self.host, self.job, self.chunks, self.error = host, job, list(chunks), error
-        self.layout = layout  # _layout(job), known without unpickling the job
+        self.layout = layout  # layout_of(job), known without unpickling the job
         self.rounds = -(-len(self.chunks) // host.process_count)
         self._placed = None
 
@@ -184,27 +124,26 @@ class _Run:
 
         layout = self.layout
         if self.error is not None:
-            return _pack(_FAILED, layout, text=self._describe(self.error))
+            return pack(FAILED, layout, text=self._describe(self.error))
         position = r * self.host.process_count + self.host.process_index
         if position >= len(self.chunks):
-            return _pack(_IDLE, layout)
+            return pack(IDLE, layout)
         chunk = self.chunks[position]
         try:
-            from aerostab.montecarlo.ensemble import job_batch_lanes, place, realisation_mesh, run_job_chunk
+            from aerostab.montecarlo.ensemble import realisation_mesh, run_job_chunk
 
             before, started = compile_events(), time.perf_counter()
             if self._placed is None:
                 mesh = realisation_mesh()
-                placed = place(self.job.model, self.job.tip_off, self.job.seed, mesh)
-                self._placed = (placed, job_batch_lanes(self.job, int(mesh.devices.size)))  # this process's cache
+                self._placed = (self.job.place(mesh), self.job.batch_lanes(int(mesh.devices.size)))  # kept per run
             placed, lanes = self._placed
             arrays = run_job_chunk(placed, self.job, chunk.indices, lanes)
         except Exception as error:  # noqa: BLE001 - it travels to process 0, which raises it
             self.error = error
-            return _pack(_FAILED, layout, text=self._describe(error))
+            return pack(FAILED, layout, text=self._describe(error))
         self.host.chunks_computed += 1
-        return _pack(
-            _DONE,
+        return pack(
+            DONE,
             layout,
             arrays,
             count=len(chunk.indices),
@@ -439,11 +378,16 @@ class MultiHost:  # a ChunkExecutor (duck-typed: importing this module imports n
         chunks = list(chunks)
         if not chunks:
             return
+        if job.output_fields() is None:  # arrays of shapes known only after the run: no fixed rows, here alone
+            from aerostab.montecarlo.ensemble import InProcess, realisation_mesh
+
+            yield from InProcess(realisation_mesh()).map_chunks(job, chunks)
+            return
         self.runs += 1
         listed = [(int(chunk.start), int(chunk.stop), chunk.indices) for chunk in chunks]
         # the job pickled apart: a worker that cannot unpickle it still knows the rows' size and count
         packed = pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL)
-        layout = _layout(job)
+        layout = layout_of(job)
         message = (backend_signature(), layout, packed, listed)
         self._send(_RUN, pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
         run = _Run(self, job, layout, chunks)
@@ -457,15 +401,15 @@ class MultiHost:  # a ChunkExecutor (duck-typed: importing this module imports n
                     rows = process_allgather(row)
                 waiting = r + 1 if r + 1 < run.rounds else None
                 held.deliver()
-                decoded = [_unpack(rows[k], layout) for k in range(self.process_count)]
-                failures = [text for header, _, text in decoded if header["status"] == _FAILED]
+                decoded = [unpack(rows[k], layout) for k in range(self.process_count)]
+                failures = [text for header, _, text in decoded if header["status"] == FAILED]
                 if failures:
                     waiting = None
                     if run.error is not None:
                         raise run.error
                     raise RuntimeError(f"--cluster jax: {failures[0]}")
                 for k, (header, arrays, _) in enumerate(decoded):
-                    if header["status"] != _DONE:
+                    if header["status"] != DONE:
                         continue
                     chunk = chunks[r * self.process_count + k]
                     stats = {"process": k, "first": k not in seen, "compute_s": header["compute_s"]}
@@ -476,7 +420,7 @@ class MultiHost:  # a ChunkExecutor (duck-typed: importing this module imports n
         finally:
             if waiting is not None:  # stopped between rounds (an error, Ctrl-C): the workers end the run too
                 with held:
-                    process_allgather(_pack(_ABORT, layout))
+                    process_allgather(pack(ABORT, layout))
                 held.deliver()
 
     def serve(self) -> int:
@@ -515,8 +459,8 @@ class MultiHost:  # a ChunkExecutor (duck-typed: importing this module imports n
 
         for r in range(run.rounds):
             rows = process_allgather(run.row(r))
-            statuses = rows[:, : 8 * _HEADER].copy().view(np.int64)[:, 0]
-            if np.isin(statuses, (_FAILED, _ABORT)).any():
+            statuses = rows[:, : 8 * HEADER_WORDS].copy().view(np.int64)[:, 0]
+            if np.isin(statuses, (FAILED, ABORT)).any():
                 return
 
 

@@ -121,13 +121,12 @@ def check_backend(worker_setup, signature: dict) -> None:
 
 
 def _placed_job(token: str, payload: bytes):
-    from aerostab.montecarlo.ensemble import job_batch_lanes, place, realisation_mesh
+    from aerostab.montecarlo.ensemble import realisation_mesh
 
     if token not in _jobs:
         job = pickle.loads(payload)
         mesh = realisation_mesh()
-        placed = place(job.model, job.tip_off, job.seed, mesh)
-        _jobs[token] = (job, placed, job_batch_lanes(job, int(mesh.devices.size)))  # this worker's cache
+        _jobs[token] = (job, job.place(mesh), job.batch_lanes(int(mesh.devices.size)))  # this worker's cache
         while len(_jobs) > _JOBS_KEPT:
             _jobs.popitem(last=False)
     _jobs.move_to_end(token)

@@ -262,9 +262,20 @@ class ChunkJob:
     #: (:func:`~aerostab.montecarlo.lanes.default_lanes_per_device`); 0, the whole chunk at once.
     lanes_per_device: int | None = None
 
-    def output_fields(self) -> dict[str, tuple[tuple, type]]:
-        """Name → (shape per realisation, dtype) of what a chunk returns: :data:`FIELDS` here (another
-        job, e.g. :class:`aerostab.montecarlo.envelopes.EnvelopeJob`, returns its own)."""
+    # What an executor calls (a job of another kind, e.g. :class:`aerostab.montecarlo.envelopes.EnvelopeJob`
+    # or the magnetic kinds' DetumblingJob, has the same four): place, batch_lanes, run_chunk, output_fields.
+
+    def place(self, mesh: Mesh) -> _Placed:
+        """The run's inputs placed once on ``mesh`` (an executor keeps them for every chunk)."""
+        return place(self.model, self.tip_off, self.seed, mesh)
+
+    def batch_lanes(self, n_devices: int) -> int:
+        """The batch of this run's chunks on ``n_devices`` devices of this process (:func:`job_batch_lanes`)."""
+        return job_batch_lanes(self, n_devices)
+
+    def output_fields(self) -> dict[str, tuple[tuple, type]] | None:
+        """Name → (shape per realisation, dtype) of what a chunk returns: :data:`FIELDS` here; ``None`` for a
+        job whose arrays have shapes known only after the run (multi-host rows need them in advance)."""
         return FIELDS
 
     def run_chunk(self, placed: _Placed, indices: np.ndarray, lanes: int) -> dict[str, np.ndarray]:
@@ -315,8 +326,8 @@ class InProcess(ChunkExecutor):
         self.mesh = mesh
 
     def map_chunks(self, job, chunks):
-        placed = place(job.model, job.tip_off, job.seed, self.mesh)
-        lanes = job_batch_lanes(job, int(self.mesh.devices.size))
+        placed = job.place(self.mesh)
+        lanes = job.batch_lanes(int(self.mesh.devices.size))
         for chunk in chunks:
             yield chunk, run_job_chunk(placed, job, chunk.indices, lanes)
 

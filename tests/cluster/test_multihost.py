@@ -20,7 +20,14 @@ from test_cluster import STUDY, TEST_CACHE, assert_same_samples, samples
 
 import aerostab
 from aerostab import cli
-from aerostab.cluster import ALLOWED_FORMS, ClusterConnectionError, ClusterOptionError, multihost, parse_cluster_option
+from aerostab.cluster import (
+    ALLOWED_FORMS,
+    ClusterConnectionError,
+    ClusterOptionError,
+    multihost,
+    multihost_rows,
+    parse_cluster_option,
+)
 from aerostab.montecarlo.ensemble import FIELDS, ChunkJob
 from aerostab.montecarlo.envelopes import EnvelopeJob
 from aerostab.simulate import Integrator
@@ -254,7 +261,7 @@ def test_check_coordinator_refuses_a_bad_address():
 def test_a_round_row_carries_the_bits_of_a_chunk():
     rng = np.random.default_rng(3)
     count, chunk_size = 5, 8  # a short last chunk
-    layout = multihost._layout(ChunkJob(None, None, 0, chunk_size, 1.0, Integrator()))
+    layout = multihost_rows.layout_of(ChunkJob(None, None, 0, chunk_size, 1.0, Integrator()))
     assert layout == (chunk_size, tuple((name, shape, np.dtype(dtype).str) for name, (shape, dtype) in FIELDS.items()))
     arrays = {}
     for name, (shape, dtype) in FIELDS.items():
@@ -266,20 +273,21 @@ def test_a_round_row_carries_the_bits_of_a_chunk():
             arrays[name] = values
         else:
             arrays[name] = rng.integers(-(2**40), 2**40, (count, *shape), dtype=dtype)
-    row = multihost._pack(multihost._DONE, layout, arrays, count=count, compute_s=1.25, compile_events=3)
-    assert row.dtype == np.uint8 and row.size == multihost._row_bytes(layout)
-    header, got, text = multihost._unpack(row, layout)
-    assert header == {"status": multihost._DONE, "count": count, "compute_s": 1.25, "compile_events": 3}
+    row = multihost_rows.pack(multihost_rows.DONE, layout, arrays, count=count, compute_s=1.25, compile_events=3)
+    assert row.dtype == np.uint8 and row.size == multihost_rows.row_bytes(layout)
+    header, got, text = multihost_rows.unpack(row, layout)
+    assert header == {"status": multihost_rows.DONE, "count": count, "compute_s": 1.25, "compile_events": 3}
     assert text == "" and sorted(got) == sorted(FIELDS)
     for name, values in arrays.items():
         assert got[name].dtype == values.dtype and got[name].tobytes() == values.tobytes(), name
 
-    failed = multihost._pack(multihost._FAILED, layout, text="process 1: ValueError: bad é")
-    assert multihost._unpack(failed, layout)[1:] == (None, "process 1: ValueError: bad é")
-    assert multihost._unpack(multihost._pack(multihost._IDLE, layout), layout)[1:] == (None, "")
+    failed = multihost_rows.pack(multihost_rows.FAILED, layout, text="process 1: ValueError: bad é")
+    assert multihost_rows.unpack(failed, layout)[1:] == (None, "process 1: ValueError: bad é")
+    assert multihost_rows.unpack(multihost_rows.pack(multihost_rows.IDLE, layout), layout)[1:] == (None, "")
 
     envelopes = EnvelopeJob(None, None, 0, chunk_size, 1.0, Integrator(), window_s=0.5, n_windows=2)
-    envelope_layout = multihost._layout(envelopes)
+    envelope_layout = multihost_rows.layout_of(envelopes)
     assert dict((name, shape) for name, shape, _ in envelope_layout[1])["alpha_max_rad"] == (2,)
     # per realisation: α max and altitude per window (2 × 2 float64), failed (1 byte), the rates (3 float64)
-    assert multihost._row_bytes(envelope_layout) == 8 * multihost._HEADER + chunk_size * (4 * 8 + 1 + 3 * 8)
+    per_realisation = 4 * 8 + 1 + 3 * 8
+    assert multihost_rows.row_bytes(envelope_layout) == 8 * multihost_rows.HEADER_WORDS + chunk_size * per_realisation
