@@ -178,7 +178,8 @@ def _command_run(args, argv) -> int:
             if executor is not None and not executor.started:
                 print(
                     f"aerostab: --cluster: the {run.summary['kind']} kind ran in this process "
-                    "(the chunks of alpha_max_cdf, of design verification and of resonance_map run on a cluster)",
+                    "(the chunks of alpha_max_cdf, resonance_map, bdot, hysteresis and of the verification of "
+                    "design_optimisation and bdot_synthesis run on a cluster)",
                     file=sys.stderr,
                 )
             elif multihost:

@@ -126,7 +126,8 @@ def _placed_job(token: str, payload: bytes):
     if token not in _jobs:
         job = pickle.loads(payload)
         mesh = realisation_mesh()
-        _jobs[token] = (job, job.place(mesh), job.batch_lanes(int(mesh.devices.size)))  # this worker's cache
+        devices = int(mesh.devices.size)
+        _jobs[token] = (job, job.place(mesh), job.batch_lanes(devices), devices)  # this worker's cache
         while len(_jobs) > _JOBS_KEPT:
             _jobs.popitem(last=False)
     _jobs.move_to_end(token)
@@ -142,7 +143,7 @@ def run_chunk_task(worker_setup, signature: dict, token: str, payload: bytes, ch
     """
     with _lock:
         check_backend(worker_setup, signature)
-        job, placed, lanes = _placed_job(token, payload)
+        job, placed, lanes, devices = _placed_job(token, payload)
     from aerostab.montecarlo.ensemble import run_job_chunk
 
     before, started = compile_events(), time.perf_counter()
@@ -153,7 +154,7 @@ def run_chunk_task(worker_setup, signature: dict, token: str, payload: bytes, ch
         _running.pop(threading.get_ident(), None)
     stats = {
         "pid": os.getpid(),
-        "devices": int(placed.mesh.devices.size),
+        "devices": devices,
         "compute_s": time.perf_counter() - started,
         "compile_events": compile_events() - before,
         "cpu": _cpu(),

@@ -1,7 +1,7 @@
 """``--cluster`` on a local Dask cluster of 2 worker processes: the same bits as one process, a killed
 worker retried, an interrupted driver resumed, one compilation per worker, the cases of a sweep at
-once, the roll rates of a resonance map. The reference is always the same study run in this process
-(the single-process path), never recorded outputs.
+once, the roll rates of a resonance map, the groups of a magnetic kind. The reference is always the
+same study run in this process (the single-process path), never recorded outputs.
 
 The cluster scenarios share one cluster and run in one test function: pytest-xdist's worksteal
 scheduler (the suite's ``-n auto``) may split a module's tests over its workers, and each would then
@@ -13,6 +13,7 @@ when that test ran first.
 import copy
 import os
 import signal
+import sys
 import threading
 import time
 
@@ -208,6 +209,33 @@ def check_resonance_map(cluster, tmp_path):
         assert np.array_equal(got[name], values, equal_nan=values.dtype.kind == "f"), name
 
 
+def _bdot_study():
+    """The tiny B-dot study of tests/study/tiny_studies.py swept over the dipole limit: 2 groups (the
+    sweep changes the model) × 3 realisations in chunks of 2."""
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "study"))
+    from tiny_studies import TINY_BDOT
+
+    return {**copy.deepcopy(TINY_BDOT), "name": "cluster-bdot", "sweep": {"control.bdot.max_current_A": [0.1, 0.2]}}
+
+
+def check_magnetic(cluster, tmp_path):
+    """(g) the chunks of the magnetic kinds' groups (DetumblingJob) on the cluster, both groups at once:
+    samples.npz and the per-cycle records of one process, bit for bit."""
+    from aerostab.results import read_table
+
+    reference = aerostab.run_study(_bdot_study(), out=tmp_path / "bdot-reference")
+    before = len(cluster.tasks)
+    on_cluster = aerostab.run_study(_bdot_study(), out=tmp_path / "bdot", executor=cluster)
+    assert sorted((start, stop) for start, stop, _ in cluster.tasks[before:]) == [(0, 2), (0, 2), (2, 3), (2, 3)]
+    with np.load(reference.out_dir / "samples.npz") as expected, np.load(on_cluster.out_dir / "samples.npz") as got:
+        assert sorted(got.files) == sorted(expected.files)
+        for name in expected.files:
+            assert np.array_equal(got[name], expected[name], equal_nan=expected[name].dtype.kind == "f"), name
+    records, expected_records = (read_table(run.out_dir / "detumbling.csv") for run in (on_cluster, reference))
+    for name, values in expected_records.items():
+        assert np.array_equal(records[name], values, equal_nan=values.dtype.kind == "f"), name
+
+
 def test_cluster_runs_give_the_bits_of_one_process(tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
     reference = samples(aerostab.run_study(copy.deepcopy(STUDY), out=tmp_path / "reference").out_dir)
@@ -221,6 +249,7 @@ def test_cluster_runs_give_the_bits_of_one_process(tmp_path, capsys, monkeypatch
         check_compiles_once(cluster, tmp_path)
         check_sweep_cases_at_once(cluster, tmp_path)
         check_resonance_map(cluster, tmp_path)
+        check_magnetic(cluster, tmp_path)
     assert not cluster.started
 
 

@@ -37,6 +37,10 @@ realisation that never damps counts as +∞, so the median is null when half or 
 the median final rate, ``spun_up`` if any realisation spun up, and the distribution
 (quantiles, the damped and spun-up fractions).
 
+**On a cluster** (``--cluster``): a group's chunks are tasks
+(:class:`~aerostab.study.kinds.magnetic.runner.DetumblingJob`), the groups run at once
+(:mod:`aerostab.study.kinds.concurrent_runs`), and the records equal those of one process.
+
 **Checkpoints** (``aerostab run … --resume``). Each finished chunk of a group is saved in the
 run's checkpoint folder, ``group_<k>/chunk_<start>_<stop>.npz`` (its lanes, their case and
 realisation indices, and the records), beside a ``manifest.json`` that holds the inputs the

@@ -2,8 +2,10 @@
 (:mod:`aerostab.study.kinds.magnetic`: the module notes)."""
 
 import dataclasses
+import functools
 import math
 import sys
+import threading
 from pathlib import Path
 
 import equinox as eqx
@@ -29,7 +31,7 @@ from aerostab.montecarlo.checkpoints import (
     save_chunk,
 )
 from aerostab.montecarlo.dispersions import realisation_keys, sample_batch
-from aerostab.montecarlo.ensemble import lanes_per_chunk, realisation_mesh, shard_lanes
+from aerostab.montecarlo.ensemble import Chunk, InProcess, lanes_per_chunk, realisation_mesh, shard_lanes
 from aerostab.study.build import (
     build_controller,
     build_cyclogram,
@@ -38,6 +40,7 @@ from aerostab.study.build import (
     build_record_cyclogram,
     build_tip_off,
 )
+from aerostab.study.kinds.concurrent_runs import run_together, runs_at_once, stop_if_set
 from aerostab.study.kinds.magnetic.checks import BYTES_PER_RECORD, CHUNK_MEMORY_BYTES, MAX_CHUNK_LANES
 from aerostab.study.kinds.magnetic.sections import omega0_deg_s
 from aerostab.study.kinds.magnetic.tables import CaseRun, detumbling_metrics
@@ -109,9 +112,8 @@ def chunk_lanes(montecarlo, n_lanes: int, n_records: int) -> int:
     return int(max(1, min(by_memory, MAX_CHUNK_LANES, n_lanes)))
 
 
-def _run_chunk(model, y0s, keys, horizon_s, cyclogram, magnetometer, controller, steps, count: int) -> dict:
-    """One chunk of lanes (padded to the compiled width): numpy records of its first ``count`` lanes."""
-    mesh = realisation_mesh()
+def _run_chunk(mesh, model, y0s, keys, horizon_s, cyclogram, magnetometer, controller, steps, count: int) -> dict:
+    """One chunk of lanes (padded to the compiled width) on ``mesh``: numpy records of its first ``count`` lanes."""
     result = jax.device_get(
         _SIMULATE_LANES(mesh, model, y0s, keys, horizon_s, cyclogram, magnetometer, controller, steps)
     )
@@ -125,6 +127,62 @@ def _run_chunk(model, y0s, keys, horizon_s, cyclogram, magnetometer, controller,
         kinetic_energy_J=np.asarray(result.kinetic_energy_J, dtype=float)[keep],
         dipole_A_m2=np.asarray(result.dipole_A_m2, dtype=float)[keep],
     )
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class DetumblingJob:
+    """The lanes of a group of cases as a chunk job (picklable: an executor, ``--cluster`` too, ships it
+    once per run, :class:`aerostab.montecarlo.ensemble.ChunkExecutor`). A chunk's indices are lanes
+    (``case position · n_real + realisation``); each chunk runs as one batch of
+    :func:`~aerostab.montecarlo.ensemble.lanes_per_chunk` lanes (whole vector registers per device).
+    The noise keys travel as their raw data and implementation (``jax.random.key_data``)."""
+
+    run_model: object
+    magnetometer: object
+    controller: object
+    cyclogram: object
+    steps: DetumblingSteps
+    y0_all: np.ndarray
+    key_data: np.ndarray
+    key_impl: str
+    horizon_s: float
+    chunk_size: int
+    n_real: int
+    members: tuple
+
+    def place(self, mesh):
+        return mesh
+
+    def batch_lanes(self, n_devices: int) -> int:
+        return lanes_per_chunk(self.chunk_size, n_devices)
+
+    def output_fields(self):
+        return None  # the record count is known after the run: no fixed rows for --cluster jax
+
+    def run_chunk(self, mesh, lanes: np.ndarray, width: int) -> dict:
+        """The records of ``lanes`` (what a chunk file holds)."""
+        lanes = np.asarray(lanes, dtype=np.int64)
+        padded = np.concatenate([lanes, np.full(width - lanes.size, lanes[-1])])
+        keys = jax.random.wrap_key_data(jnp.asarray(self.key_data[padded]), impl=self.key_impl)
+        part = _run_chunk(
+            mesh,
+            self.run_model,
+            jnp.asarray(self.y0_all[padded]),
+            keys,
+            self.horizon_s,
+            self.cyclogram,
+            self.magnetometer,
+            self.controller,
+            self.steps,
+            lanes.size,
+        )
+        first = lanes % self.n_real == 0  # realisation 0 of a case: keep its energy and dipole records
+        part["kinetic_energy_J"] = part["kinetic_energy_J"][first]
+        part["dipole_A_m2"] = part["dipole_A_m2"][first]
+        part["first_lanes"] = lanes[first]
+        part["cases"] = np.asarray(self.members)[lanes // self.n_real]
+        part["realisations"] = lanes % self.n_real
+        return part
 
 
 # --------------------------------------------------------------------------------------------
@@ -181,17 +239,9 @@ class _Group:
     """Cases that share a model, controller and cyclogram: their lanes run in the same chunks."""
 
     members: list[int]
-    model: object
-    run_model: object
-    magnetometer: object
-    controller: object
-    cyclogram: object
-    steps: DetumblingSteps
+    job: DetumblingJob
     n_real: int
-    y0_all: jnp.ndarray
-    keys_all: jnp.ndarray
     rates_deg_s: list[np.ndarray]
-    horizon_s: float
     chunk: int
     directory: Path | None
 
@@ -225,7 +275,7 @@ def _prepare_group(cases, members, position: int, context, kind_name: str) -> _G
         rate_parts.append(np.rad2deg(np.asarray(rates)))
     y0_all = np.concatenate(y0_parts)
     keys_one = realisation_keys(seed, "sensor_noise", indices)
-    keys_all = jnp.concatenate([keys_one] * len(members))
+    key_data = np.concatenate([np.asarray(jax.random.key_data(keys_one))] * len(members))
     horizon_s = float(first.simulation.horizon_s)
     period = float(np.asarray(cyclogram.period_s))
     n_lanes = n_real * len(members)
@@ -245,48 +295,23 @@ def _prepare_group(cases, members, position: int, context, kind_name: str) -> _G
         )
         manifest = prepare_checkpoints(directory, manifest, context.resume, first.montecarlo.chunk_size)
         chunk = int(manifest["chunk_size"])
-    return _Group(
-        members=list(members),
-        model=model,
+    job = DetumblingJob(
         run_model=field_tabulated(model, horizon_s, y0_all),
         magnetometer=magnetometer,
         controller=controller,
         cyclogram=cyclogram,
         steps=steps,
-        n_real=n_real,
-        y0_all=jnp.asarray(y0_all),
-        keys_all=keys_all,
-        rates_deg_s=rate_parts,
+        y0_all=y0_all,
+        key_data=key_data,
+        key_impl=str(jax.random.key_impl(keys_one)),
         horizon_s=horizon_s,
-        chunk=chunk,
-        directory=directory,
+        chunk_size=chunk,
+        n_real=n_real,
+        members=tuple(members),
     )
-
-
-def _compute_chunk(group: _Group, start: int, stop: int) -> dict:
-    """The records of lanes ``start … stop − 1`` of a group (what a chunk file holds)."""
-    lanes = np.arange(start, stop)
-    # as in the ensemble: whole vector registers on every device (no lane in a loop's scalar tail)
-    width = lanes_per_chunk(group.chunk, int(realisation_mesh().devices.size))
-    padded = np.concatenate([lanes, np.full(width - lanes.size, lanes[-1])])
-    part = _run_chunk(
-        group.run_model,
-        group.y0_all[padded],
-        group.keys_all[padded],
-        group.horizon_s,
-        group.cyclogram,
-        group.magnetometer,
-        group.controller,
-        group.steps,
-        lanes.size,
+    return _Group(
+        members=list(members), job=job, n_real=n_real, rates_deg_s=rate_parts, chunk=chunk, directory=directory
     )
-    first = lanes % group.n_real == 0  # realisation 0 of a case: keep its energy and dipole records
-    part["kinetic_energy_J"] = part["kinetic_energy_J"][first]
-    part["dipole_A_m2"] = part["dipole_A_m2"][first]
-    part["first_lanes"] = lanes[first]
-    part["cases"] = np.asarray(group.members)[lanes // group.n_real]
-    part["realisations"] = lanes % group.n_real
-    return part
 
 
 def _load_group_chunk(group: _Group, start: int, stop: int) -> dict:
@@ -327,24 +352,37 @@ def run_detumbling_cases(cases, context, kind_name: str) -> list[CaseRun]:
         file=sys.stderr,
         disable=None if context.progress is None else not context.progress,
     )
-    n_failed = 0
-    for group, done, todo in plan:
+    n_failed, progress = [0], threading.Lock()
+
+    def count(start, stop, part):
+        with progress:  # the groups' threads share the bar
+            n_failed[0] += int(np.count_nonzero(part["failed"]))
+            bar.set_postfix(failed=n_failed[0], refresh=False)
+            bar.update(stop - start)
+
+    executor = context.executor or InProcess(realisation_mesh())
+
+    def run_group(group, done, todo, stop_event) -> dict[int, dict]:
+        """The group's chunks: loaded, or computed on the executor and saved as each arrives."""
         parts: dict[int, dict] = {}
         loaded, redo = load_finished_chunks(
-            group.directory, done, lambda path, start, stop, group=group: _load_group_chunk(group, start, stop)
+            group.directory, done, lambda path, start, stop: _load_group_chunk(group, start, stop)
         )
         for (start, stop), part in loaded.items():
             parts[start] = part
-            n_failed += int(np.count_nonzero(part["failed"]))
-            bar.set_postfix(failed=n_failed, refresh=False)
-            bar.update(stop - start)
-        for start, stop in sorted(todo + redo):
-            parts[start] = _compute_chunk(group, start, stop)
+            count(start, stop, part)
+        chunks = [Chunk(start, stop, np.arange(start, stop)) for start, stop in sorted(todo + redo)]
+        for chunk, part in executor.map_chunks(group.job, chunks) if chunks else ():
+            parts[chunk.start] = part
             if group.directory is not None:
-                save_chunk(group.directory, start, stop, np.arange(start, stop), parts[start])
-            n_failed += int(np.count_nonzero(parts[start]["failed"]))
-            bar.set_postfix(failed=n_failed, refresh=False)
-            bar.update(stop - start)
+                save_chunk(group.directory, chunk.start, chunk.stop, np.arange(chunk.start, chunk.stop), part)
+            count(chunk.start, chunk.stop, part)
+            stop_if_set(stop_event)
+        return parts
+
+    # the groups at once on a cluster (their chunks interleave on the workers), else one after the other
+    computed = run_together([functools.partial(run_group, *entry) for entry in plan], runs_at_once(context.executor))
+    for (group, _, _), parts in zip(plan, computed, strict=True):
         ordered = [parts[start] for start in sorted(parts)]
         time_s = ordered[0]["time_s"]
         if not all(np.array_equal(part["time_s"], time_s) for part in ordered):
