@@ -155,6 +155,13 @@ class Evaluation:
     wall_time_s: float
 
 
+def problem_chunk_size(n_realisations: int, n_devices: int, chunk_size: int | None = None) -> int:
+    """Lanes per chunk of a :class:`DesignProblem` on ``n_devices``: ``chunk_size``, or the ensemble's
+    choice capped at :data:`DEFAULT_CHUNK_SIZE`, rounded down to a multiple of the device count."""
+    chunk = chunk_size or min(DEFAULT_CHUNK_SIZE, choose_chunk_size(n_realisations, n_devices))
+    return max(n_devices, chunk // n_devices * n_devices)
+
+
 @dataclasses.dataclass(eq=False)
 class DesignProblem:
     """A model, a tip-off law and n realisations whose α_max is evaluated at designs ``θ``.
@@ -184,8 +191,7 @@ class DesignProblem:
         self.integrator = dataclasses.replace(self.integrator, until_horizon=True)
         self._mesh = realisation_mesh()
         n_devices = self._mesh.devices.size
-        chunk = self.chunk_size or min(DEFAULT_CHUNK_SIZE, choose_chunk_size(self.n_realisations, n_devices))
-        self.chunk_size = max(n_devices, chunk // n_devices * n_devices)
+        self.chunk_size = problem_chunk_size(self.n_realisations, n_devices, self.chunk_size)
         self._lanes = whole_vector_lanes(-(-self.chunk_size // n_devices)) * n_devices
         self._order = schedule(self.tip_off, self.seed, self.n_realisations, self.chunk_size)
         self._to_si = np.array([VARIABLES[key].to_si for key in self.keys])

@@ -1,7 +1,8 @@
 """``--cluster`` on a local Dask cluster of 2 worker processes: the same bits as one process, a killed
 worker retried, an interrupted driver resumed, one compilation per worker, the cases of a sweep at
-once, the roll rates of a resonance map, the groups of a magnetic kind. The reference is always the
-same study run in this process (the single-process path), never recorded outputs.
+once, the roll rates of a resonance map, the groups of a magnetic kind, the points of a design map.
+The reference is always the same study run in this process (the single-process path), never recorded
+outputs.
 
 The cluster scenarios share one cluster and run in one test function: pytest-xdist's worksteal
 scheduler (the suite's ``-n auto``) may split a module's tests over its workers, and each would then
@@ -236,6 +237,36 @@ def check_magnetic(cluster, tmp_path):
         assert np.array_equal(records[name], values, equal_nan=values.dtype.kind == "f"), name
 
 
+def check_design_map(cluster):
+    """(h) the points of a design's boundary map as tasks (the design problem built once per worker, on
+    the worker's devices, with the driver's chunk size): the probabilities of one process, bit for bit."""
+    from aerostab.study import load_study
+    from aerostab.study.build import build_integrator, build_model, build_tip_off
+    from aerostab.study.kinds.design_run import _boundary_map
+
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "study"))
+    from test_kind_design_optimisation import _study
+
+    study = _study(
+        **{
+            "design/variables/spacecraft.transverse_inertia_kg_m2": {"min": 0.008, "max": 0.03},
+            "design/boundary_map": {"points": 2, "realisations": 128, "seed": 3},
+        }
+    )
+    resolved = load_study(study).cases[0].study
+    model, tip_off = build_model(resolved), build_tip_off(resolved.initial)
+    integrator = build_integrator(resolved.simulation)
+    keys = tuple(resolved.design.variables)
+    lower = np.array([resolved.design.variables[key].min for key in keys])
+    upper = np.array([resolved.design.variables[key].max for key in keys])
+    here = _boundary_map(resolved, model, tip_off, keys, lower, upper, integrator, False)
+    before = len(cluster.tasks)
+    there = _boundary_map(resolved, model, tip_off, keys, lower, upper, integrator, False, cluster)
+    assert len(cluster.tasks) - before == 4
+    assert 0 < here["probability"].min() < 1  # informative counts
+    assert there["probability"].tobytes() == here["probability"].tobytes()
+
+
 def test_cluster_runs_give_the_bits_of_one_process(tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
     reference = samples(aerostab.run_study(copy.deepcopy(STUDY), out=tmp_path / "reference").out_dir)
@@ -250,6 +281,7 @@ def test_cluster_runs_give_the_bits_of_one_process(tmp_path, capsys, monkeypatch
         check_sweep_cases_at_once(cluster, tmp_path)
         check_resonance_map(cluster, tmp_path)
         check_magnetic(cluster, tmp_path)
+        check_design_map(cluster)
     assert not cluster.started
 
 

@@ -221,3 +221,53 @@ def test_two_variables_with_a_boundary_map(tmp_path):
     p = table["probability"].reshape(4, 4)  # rows: J_n, columns: Δx
     assert np.all(np.diff(p, axis=1) >= 0) and np.all(np.diff(p, axis=0) <= 0)
     assert (tmp_path / "out" / "design_optimisation.png").is_file()
+    _check_the_map_against_the_design_problem(study, table)
+
+
+class _Recording:
+    """An in-process executor that counts the chunks it is given (as a cluster executor would receive them)."""
+
+    def __init__(self):
+        from aerostab.montecarlo.ensemble import InProcess, realisation_mesh
+
+        self.inner, self.chunks = InProcess(realisation_mesh()), 0
+
+    def map_chunks(self, job, chunks):
+        self.chunks += len(chunks)
+        yield from self.inner.map_chunks(job, chunks)
+
+
+def _check_the_map_against_the_design_problem(study, table):
+    """The map's counts (the design problem's program, one Monte Carlo per point) against the ensemble
+    engine's plain Monte Carlo of the same realisations at each point (verify_design, another compiled
+    integration): equal within one realisation per point. Its points as tasks of an executor: the same bits."""
+    from aerostab.design.verification import verify_design
+    from aerostab.study import load_study
+    from aerostab.study.build import build_integrator, build_model, build_tip_off
+    from aerostab.study.kinds.design_run import _boundary_map
+
+    resolved = load_study(study).cases[0].study
+    model, tip_off = build_model(resolved), build_tip_off(resolved.initial)
+    integrator = build_integrator(resolved.simulation)
+    keys = tuple(resolved.design.variables)
+    settings, requirement = resolved.design.boundary_map, resolved.design.requirement
+    for x_value, y_value, probability in zip(table[keys[0]], table[keys[1]], table["probability"], strict=True):
+        plain = verify_design(
+            model,
+            tip_off,
+            keys,
+            [x_value, y_value],
+            alpha_star_deg=requirement.alpha_star_deg,
+            p_star=requirement.p_star,
+            horizon_s=requirement.horizon_s,
+            integrator=integrator,
+            realisations=settings.realisations,
+            seed=settings.seed,
+        )
+        assert abs(probability - plain["probability"]) * settings.realisations <= 1, (x_value, y_value)
+    executor = _Recording()
+    bounds = [resolved.design.variables[key] for key in keys]
+    lower, upper = np.array([b.min for b in bounds]), np.array([b.max for b in bounds])
+    on_tasks = _boundary_map(resolved, model, tip_off, keys, lower, upper, integrator, False, executor)
+    assert executor.chunks == 16  # a point per task
+    np.testing.assert_array_equal(on_tasks["probability"].reshape(-1), table["probability"])

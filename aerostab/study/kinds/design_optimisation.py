@@ -16,10 +16,13 @@ Per case (see docs/design.md for the method and its measurements):
    exact indicator and the verification seed, of the design, of the design moved
    ``tightness_fraction`` toward the cheaper side, and of the planar-law design of (22)/(23)
    (:mod:`aerostab.analytic.design`) where that bound applies;
-5. with ``boundary_map.points`` (two variables): the exact P on a grid, for the figure.
+5. with ``boundary_map.points`` (two variables): the exact P on a grid, for the figure (the
+   design problem's Monte Carlo of the map's seed at each point, :mod:`aerostab.design.boundary_map`).
 
-Each finished case is kept in the run's checkpoint folder, so ``aerostab run --resume`` after an
-interruption loads the finished cases and runs only the others.
+With ``--cluster`` the chunks of the verifications and the map's points run on the cluster; the
+optimiser's gradients run in the driver. Each finished case is kept in the run's checkpoint folder,
+so ``aerostab run --resume`` after an interruption loads the finished cases and runs only the
+others.
 """
 
 import math

@@ -196,39 +196,40 @@ def run_design_case(case, context) -> dict:
         optimiser_orbits=optimiser_orbits,
         verification_orbits=verification_orbits,
         orbit_period_s=period,
-        boundary_map=_boundary_map(study, model, tip_off, keys, lower, upper, integrator, show),
+        boundary_map=_boundary_map(study, model, tip_off, keys, lower, upper, integrator, show, context.executor),
         wall_time_s=time.perf_counter() - started,
     )
 
 
-def _boundary_map(study, model, tip_off, keys, lower, upper, integrator, show: bool):
-    """The exact P on a ``points × points`` grid of the two variables' bounds (None without a map)."""
-    from aerostab.design.problem import DesignProblem
-    from aerostab.design.requirement import exact_probability
+def _boundary_map(study, model, tip_off, keys, lower, upper, integrator, show: bool, executor=None):
+    """The exact P on a ``points × points`` grid of the two variables' bounds (None without a map): the
+    design problem's Monte Carlo of the map's seed at each point, the points as tasks of ``executor``
+    (``--cluster``; :mod:`aerostab.design.boundary_map`)."""
+    from aerostab.design.boundary_map import BoundaryMapJob, boundary_map_probabilities
+    from aerostab.design.problem import problem_chunk_size
+    from aerostab.montecarlo.ensemble import realisation_mesh
 
     settings = study.design.boundary_map
     if not settings.points:
         return None
-    problem = DesignProblem(
-        model,
-        tip_off,
-        keys,
-        int(settings.seed),
-        int(settings.realisations),
-        float(study.design.requirement.horizon_s),
-        integrator,
-    )
     x = np.linspace(lower[0], upper[0], settings.points)
     y = np.linspace(lower[1], upper[1], settings.points)
-    probability = np.empty((len(y), len(x)))
+    grid_y, grid_x = np.meshgrid(y, x, indexing="ij")  # rows: the second variable, columns: the first
+    job = BoundaryMapJob(
+        model=model,
+        tip_off=tip_off,
+        keys=tuple(keys),
+        seed=int(settings.seed),
+        realisations=int(settings.realisations),
+        horizon_s=float(study.design.requirement.horizon_s),
+        integrator=integrator,
+        problem_chunk_size=problem_chunk_size(int(settings.realisations), int(realisation_mesh().devices.size)),
+        values=np.column_stack([grid_x.reshape(-1), grid_y.reshape(-1)]),
+        alpha_star_deg=float(study.design.requirement.alpha_star_deg),
+    )
     with tqdm(total=x.size * y.size, desc="boundary map", unit="point", file=sys.stderr, disable=not show) as bar:
-        for i, y_value in enumerate(y):
-            for j, x_value in enumerate(x):
-                e = problem.evaluate([x_value, y_value], jacobian=False)
-                alpha_star = study.design.requirement.alpha_star_deg
-                probability[i, j] = exact_probability(e.cos_alpha_max, e.failed, alpha_star)[0]
-                bar.update(1)
-    return dict(x=x, y=y, probability=probability, realisations=int(settings.realisations))
+        probability = boundary_map_probabilities(job, executor, on_point=bar.update)
+    return dict(x=x, y=y, probability=probability.reshape(len(y), len(x)), realisations=int(settings.realisations))
 
 
 def _verification_entry(v: dict) -> dict:
