@@ -348,14 +348,17 @@ def grid_size(spec, triple: bool = False) -> int:
 
 
 def grid_values(spec, triple: bool = False):
-    """The values of a :data:`ValuesOrRange` (``triple=False``) or :data:`RangeTriple` field, as a numpy array."""
+    """The values of a :data:`ValuesOrRange` (``triple=False``) or :data:`RangeTriple` field, as a numpy array.
+
+    A range's values ``min + k·step`` are rounded to 15 significant digits, so that a grid from 0 by 0.075
+    holds 0.15, not 0.15000000000000002 (float64 holds 15.9 digits: only the rounding error is removed)."""
     if isinstance(spec, GridRange):
         low, high, step = spec.min, spec.max, spec.step
     elif triple:
         low, high, step = spec
     else:
         return np.asarray(spec, dtype=float)
-    return low + step * np.arange(grid_count(low, high, step))
+    return np.array([float(f"{value:.15g}") for value in low + step * np.arange(grid_count(low, high, step))])
 
 
 class SpacecraftSection(Section):

@@ -1,5 +1,6 @@
 """Schema defaults, resolution of presets, strict types, units in key names."""
 
+import numpy as np
 import pytest
 
 from aerostab.spacecraft import PRESETS
@@ -146,3 +147,20 @@ def test_a_kind_can_register_its_own_section(base_study, monkeypatch):
     base_study["kind"] = "trajectory"  # another kind does not know the section
     with pytest.raises(StudyError, match="analytic: unknown key"):
         load_study(base_study)
+
+
+def test_a_range_holds_the_decimal_values_it_names():
+    """min + k·step in float64 leaves 1-ulp artefacts (3 · 0.075 = 0.22499999999999998); the grid's values are
+    the doubles nearest the decimals, each within rounding of min + k·step."""
+    from fractions import Fraction
+
+    from aerostab.study.schema import GridRange, grid_values
+
+    values = grid_values(GridRange(min=0.0, max=0.3, step=0.075))
+    assert values.tolist() == [0.0, 0.075, 0.15, 0.225, 0.3]
+    assert 0.0 + 0.075 * 3 != 0.225  # the artefact the rounding removes
+    triple = grid_values([0.1, 1.0, 0.1], triple=True)
+    assert triple.tolist() == [float(Fraction(k, 10)) for k in range(1, 11)]
+    wide = grid_values(GridRange(min=150.0, max=450.0, step=0.25))
+    np.testing.assert_allclose(wide, 150.0 + 0.25 * np.arange(wide.size), rtol=1e-15, atol=0)
+    assert np.all(np.diff(wide) > 0)

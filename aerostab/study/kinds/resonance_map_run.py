@@ -34,8 +34,8 @@ _FIELDS = ("alpha_max_rad", "altitude_m", "failed", "initial_rates_rad_s")
 
 
 def roll_rates_of(study) -> np.ndarray:
-    """The grid of roll rates [°/s], rounded to 12 significant digits (0.3, not 0.1 + 2·0.1)."""
-    return np.array([float(f"{value:.12g}") for value in grid_values(study.resonance_map.roll_rates_deg_s)])
+    """The grid of roll rates [°/s] (:func:`~aerostab.study.schema.grid_values`: 0.3, not 0.1 + 2·0.1)."""
+    return grid_values(study.resonance_map.roll_rates_deg_s)
 
 
 def windows_of(study) -> tuple[int, float]:
