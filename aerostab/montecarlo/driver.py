@@ -80,7 +80,9 @@ class EnsembleResult:
         failed: the state became non-finite.
         crossings, unlocated_crossings: integrator counters (:class:`~aerostab.simulate.SimulationResult`).
         seed, rates_frame, horizon_s: what was run.
-        chunk_size: realisations per chunk; ``n_devices``: devices the chunks were sharded over.
+        chunk_size: realisations per chunk; ``n_devices``: this process's devices, for which the chunk size
+            was chosen (in process the chunks are sharded over them; on ``--cluster`` each worker
+            shards over its own, and the results do not depend on it).
         computed_chunks, loaded_chunks: ``(start, stop)`` of the chunks computed in this call
             and of those loaded from checkpoints (positions in the schedule's order).
         wall_time_s: wall time of the call.
