@@ -2,7 +2,7 @@
 
 A study's spacecraft section is resolved (preset + overrides) and checked with
 :func:`check_spacecraft_values` once, when the study is loaded
-(:func:`aerostab.study.schema.resolve_spacecraft`), so ``aerostab validate`` needs no JAX;
+(:func:`aerostab.study.cross_checks.resolve_spacecraft`), so ``aerostab validate`` needs no JAX;
 :class:`aerostab.spacecraft.Spacecraft` is the JAX model built from those values. Outside studies,
 :func:`aerostab.spacecraft.validate_spacecraft` applies the same checks to a built spacecraft.
 """

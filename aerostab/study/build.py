@@ -45,7 +45,7 @@ def build_atmosphere(atmosphere):
 
 def build_spacecraft(section) -> Spacecraft:
     """Spacecraft of a resolved ``spacecraft`` section: every value filled in and checked by the loader
-    (:func:`aerostab.study.schema.resolve_spacecraft`), so it is only constructed here."""
+    (:func:`aerostab.study.cross_checks.resolve_spacecraft`), so it is only constructed here."""
     values = (section.size_m, section.mass_kg, section.inertia_kg_m2, section.cp_offset_m, section.drag_coefficient)
     if any(value is None for value in values):
         raise ValueError("spacecraft section not resolved (a value is missing): load the study with load_study")

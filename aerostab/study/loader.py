@@ -36,6 +36,7 @@ from aerostab.study.cases import (  # noqa: F401 - re-exported: the loader's pub
     expand_cases,
     format_label_value,
 )
+from aerostab.study.cross_checks import resolve_spacecraft, semantic_issues
 from aerostab.study.errors import (
     StudyError,
     format_value,
@@ -61,8 +62,6 @@ from aerostab.study.schema import (
     COMMON_SECTIONS,
     StudyBase,
     StudyHeader,
-    resolve_spacecraft,
-    semantic_issues,
 )
 from aerostab.study.yaml_reading import (  # noqa: F401
     MAX_DEPTH,

@@ -1,364 +1,57 @@
 """The typed study schema: every option declared once, with type, unit, default, range, description.
 
-A study file (docs/study-reference.md) is a mapping of sections. Each section is a pydantic model that
-forbids unknown keys and validates strictly (``"330"`` is not a number, ``1`` is not
-``true``). Units are part of the key names (``altitude_km``, ``alpha0_deg``,
-``three_sigma_deg_s``); :func:`unit_of_key` reads them back for the reference document,
-which :mod:`aerostab.study.reference` generates from these declarations — nothing about an
-option is written twice.
+A study file (docs/study-reference.md) is a mapping of sections (their building blocks,
+:func:`option`, :class:`Section`, the grids, are :mod:`aerostab.study.schema_fields`). Each section
+is a pydantic model that forbids unknown keys and validates strictly (``"330"`` is not a number,
+``1`` is not ``true``). Units are part of the key names (``altitude_km``, ``alpha0_deg``,
+``three_sigma_deg_s``); :func:`unit_of_key` reads them back for the reference document, which
+:mod:`aerostab.study.reference` generates from these declarations — nothing about an option is
+written twice.
 
-Ranges are pydantic constraints (``ge``/``gt``/``le``/``lt``); checks that involve several
-sections (the altitude against the chosen atmosphere table, the spacecraft's physical sense,
-what a study kind accepts) are in :func:`semantic_issues` and the kinds' own checks, so
-that every problem of a file is reported at once, each as ``dotted.key: what is wrong, got VALUE``.
+Ranges are pydantic constraints (``ge``/``gt``/``le``/``lt``); checks that involve several sections
+(the altitude against the chosen atmosphere table, the spacecraft's physical sense, what a study
+kind accepts) are in :func:`aerostab.study.cross_checks.semantic_issues` and the kinds' own checks,
+so that every problem of a file is reported at once, each as ``dotted.key: what is wrong, got
+VALUE``.
 
-Study kinds add their own sections (:class:`aerostab.study.kinds.StudyKind`): the model of
-a study of kind ``K`` is :class:`StudyBase` plus the sections that ``K`` declares.
+Study kinds add their own sections (:class:`aerostab.study.kinds.StudyKind`): the model of a study
+of kind ``K`` is :class:`StudyBase` plus the sections that ``K`` declares.
 """
 
-import datetime
-import math
 import re
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Literal, Union
 
-import numpy as np
 from pydantic import (
-    BaseModel,
-    ConfigDict,
     Discriminator,
     Field,
-    PlainValidator,
     Tag,
     field_validator,
-    model_validator,
-)
-from pydantic_core import PydanticCustomError, PydanticUndefined
-
-from aerostab.constants import DEFAULT_DRAG_COEFFICIENT, EARTH_MU_M3_S2, EARTH_RADIUS_M
-from aerostab.environment.epochs import datetime_to_decimal_year, epoch_datetime
-from aerostab.environment.names import (
-    ATMOSPHERE_TABLES,
-    EXPONENTIAL_ALTITUDE_RANGE_M,
-    MAGNETIC_FIELD_MODELS,
-    table_altitude_range_m,
-)
-from aerostab.spacecraft_values import PRESETS, SPACECRAFT_KEYS, SpacecraftError, check_spacecraft_values
-from aerostab.study.errors import format_value
-from aerostab.torques.names import MAGNETIC_TORQUE_NAMES, TORQUE_NAMES
-
-#: Custom pydantic error type whose message is already in our words (see errors.py).
-CUSTOM_ERROR = "aerostab"
-
-#: Key-name suffix → unit, longest suffix first (every key with a unit carries it in its name).
-UNIT_SUFFIXES = (
-    ("_m3_s2", "m³/s²"),
-    ("_kg_m3", "kg/m³"),
-    ("_kg_m2", "kg·m²"),
-    ("_deg_s", "°/s"),
-    ("_A_m2", "A·m²"),
-    ("_days", "days"),
-    ("_A_m", "A/m"),
-    ("_deg", "°"),
-    ("_km", "km"),
-    ("_kg", "kg"),
-    ("_m2", "m²"),
-    ("_m3", "m³"),
-    ("_nT", "nT"),
-    ("_uT", "μT"),
-    ("_m", "m"),
-    ("_s", "s"),
-    ("_T", "T"),
-    ("_A", "A"),
 )
 
-
-#: Key names that end like a unit but are dimensionless symbols of the paper.
-DIMENSIONLESS_KEYS = ("k_s",)
-
-
-def unit_of_key(dotted_key: str) -> str:
-    """The unit that a key's name carries (``"orbit.altitude_km"`` → ``"km"``), ``""`` if none.
-
-    For a component of a vector (``three_sigma_deg_s.x``) the unit of the vector's key.
-    """
-    for part in reversed(dotted_key.split(".")):
-        part = part.removesuffix("[]")
-        if part in DIMENSIONLESS_KEYS:
-            return ""
-        for suffix, unit in UNIT_SUFFIXES:
-            if part.endswith(suffix) or part == suffix[1:]:
-                return unit
-    return ""
-
-
-def option(
-    default: Any = PydanticUndefined,
-    *,
-    description: str,
-    ge: float | None = None,
-    gt: float | None = None,
-    le: float | None = None,
-    lt: float | None = None,
-    default_factory=None,
-    type_text: str | None = None,
-    range_text: str | None = None,
-    default_text: str | None = None,
-    unit_text: str | None = None,
-):
-    """Declare one study option: default (omit for a required key), range, description.
-
-    ``type_text``/``range_text``/``default_text`` replace what the reference document would
-    otherwise derive from the annotation, the constraints and the default; ``unit_text`` gives
-    the unit of a key whose name cannot carry it (``control.bdot.gain``: A·m²·s/T).
-    """
-    extra = {
-        key: value
-        for key, value in (
-            ("type_text", type_text),
-            ("range_text", range_text),
-            ("default_text", default_text),
-            ("unit_text", unit_text),
-        )
-        if value is not None
-    }
-    kwargs = dict(description=description, ge=ge, gt=gt, le=le, lt=lt, json_schema_extra=extra or None)
-    if default_factory is not None:
-        return Field(default_factory=default_factory, **kwargs)
-    return Field(default, **kwargs)
-
-
-class Section(BaseModel):
-    """A study section: unknown keys are errors, types are strict, numbers finite."""
-
-    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=True)
-
-
-def _custom(message: str):
-    return PydanticCustomError(CUSTOM_ERROR, message)
-
-
-def _finite_number(value) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise _custom("must be a finite number")
-    try:
-        number = float(value)  # an int beyond float's range raises OverflowError
-    except OverflowError:
-        raise _custom("must be a finite number") from None
-    if not math.isfinite(number):
-        raise _custom("must be a finite number")
-    return number
-
-
-#: Sides of the box [m] that the schema accepts: from a PocketQube's 5 cm down to 1 cm, up to 100 m.
-SIDE_RANGE_M = (0.01, 100.0)
-
-
-def _vector3_positive(value):
-    """Three lengths [l, b_y, b_z] in :data:`SIDE_RANGE_M` (a list or tuple)."""
-    message = f"must be a list of three lengths [l, b, b] between {SIDE_RANGE_M[0]:g} and {SIDE_RANGE_M[1]:g} m"
-    if not isinstance(value, list | tuple) or len(value) != 3:
-        raise _custom(message)
-    try:
-        numbers = [_finite_number(v) for v in value]
-    except PydanticCustomError:
-        raise _custom(message) from None
-    if not all(SIDE_RANGE_M[0] <= v <= SIDE_RANGE_M[1] for v in numbers):
-        raise _custom(message)
-    return numbers
-
-
-def _inertia(value):
-    """``[Jx, Jy, Jz]`` (principal axes = body axes) or a full 3×3 matrix, kg·m²."""
-    message = "must be [Jx, Jy, Jz] or a 3x3 matrix of numbers in kg·m²"
-    if not isinstance(value, list | tuple) or len(value) != 3:
-        raise _custom(message)
-    try:
-        if all(isinstance(row, list | tuple) for row in value):
-            if any(len(row) != 3 for row in value):
-                raise _custom(message)
-            return [[_finite_number(v) for v in row] for row in value]
-        return [_finite_number(v) for v in value]
-    except PydanticCustomError:
-        raise _custom(message) from None
-
-
-#: Epochs the IGRF-14 coefficients cover (the dipole is IGRF's degree 1, so the same range).
-EPOCH_MIN = datetime.datetime(1900, 1, 1)
-EPOCH_MAX = datetime.datetime(2030, 1, 1)
-EPOCH_RANGE_MESSAGE = "must be between 1900-01-01 and 2030-01-01 (the span of the IGRF-14 coefficients)"
-EPOCH_RANGE_TEXT = "1900-01-01 to 2030-01-01 (decimal years 1900 to 2030), the span of the IGRF-14 coefficients"
-
-
-def _epoch(value):
-    """A date (``2026-01-01``), a date and time (``2026-03-20T12:00:00``, UTC) or a decimal year (``2026.5``).
-
-    Returned as given, in a form that YAML writes back and reads again: an ISO string (dates and
-    times) or a float (decimal years). Checked against the IGRF-14 span.
-    """
-    message = "must be a date (2026-01-01), an ISO date and time (2026-01-01T06:00:00, UTC) or a decimal year (2026.0)"
-    if isinstance(value, bool):
-        raise _custom(message)
-    if isinstance(value, datetime.datetime):
-        text = value.isoformat()
-    elif isinstance(value, datetime.date):
-        text = value.isoformat()
-    elif isinstance(value, str):
-        text = value.strip()
-        try:
-            epoch_datetime(text)
-        except ValueError:
-            raise _custom(message) from None
-    elif isinstance(value, int | float):
-        year = _finite_number(value)
-        if not EPOCH_MIN.year <= year <= EPOCH_MAX.year:
-            raise _custom(EPOCH_RANGE_MESSAGE)
-        text = year
-    else:
-        raise _custom(message)
-    try:
-        moment = epoch_datetime(text)
-    except (ValueError, OverflowError):
-        raise _custom(message) from None
-    if not EPOCH_MIN <= moment <= EPOCH_MAX:
-        raise _custom(EPOCH_RANGE_MESSAGE)
-    return text
-
-
-def epoch_decimal_year(epoch) -> float:
-    """Decimal year of a validated ``orbit.epoch`` value."""
-    return datetime_to_decimal_year(epoch_datetime(epoch))
-
-
-Length3 = Annotated[list[float], PlainValidator(_vector3_positive)]
-Inertia = Annotated[list[float] | list[list[float]], PlainValidator(_inertia)]
-Epoch = Annotated[str | float, PlainValidator(_epoch)]
-
-PresetName = Literal[tuple(PRESETS)]
-TableName = Literal[tuple(ATMOSPHERE_TABLES)]
-#: Torque names of ``environment.torques``: the parameter-free ones of :data:`aerostab.torques.TORQUES`
-#: and the magnetic ones that the study layer builds from their sections (rods, residual dipole).
-TorqueName = Literal[(*TORQUE_NAMES, *MAGNETIC_TORQUE_NAMES)]
-MagneticFieldName = Literal[("none", *MAGNETIC_FIELD_MODELS)]
-RatesFrame = Literal["orbital", "inertial"]
-
-
-#: Most points a grid given as {min, max, step} may have.
-MAX_GRID_POINTS = 100_000
-
-
-def grid_count(low: float, high: float, step: float) -> int:
-    """Points of the grid low, low + step, … ≤ high (high included when the steps land on it)."""
-    return math.floor((high - low) / step * (1 + 1e-12) + 1e-9) + 1
-
-
-def _grid_problem(low: float, high: float, step: float) -> str | None:
-    if high < low:
-        return "max must be at least min"
-    if step <= 0:
-        return "step must be greater than 0"
-    intervals = (high - low) / step  # may overflow to inf (step 5e-324): compare before counting
-    if not intervals < MAX_GRID_POINTS:
-        return f"(max - min)/step must give at most {MAX_GRID_POINTS} points, got {intervals:.3g} steps"
-    if grid_count(low, high, step) > MAX_GRID_POINTS:
-        return f"(max - min)/step must give at most {MAX_GRID_POINTS} points"
-    return None
-
-
-class GridRange(Section):
-    """An evenly spaced grid ``min, min + step, …`` up to ``max`` (included when a step lands on it)."""
-
-    min: float = option(description="First value.")
-    max: float = option(description="Last value (at least min).")
-    step: float = option(gt=0, description="Spacing.")
-
-    @model_validator(mode="after")
-    def _ordered(self):
-        problem = _grid_problem(self.min, self.max, self.step)
-        if problem is not None:
-            raise _custom(problem)
-        return self
-
-
-def _range_triple(value):
-    """``[min, max, step]`` → three floats (checked: min <= max, step > 0, not too many points)."""
-    message = "must be [min, max, step] (or {min, max, step}) with min <= max and step > 0"
-    if not isinstance(value, list | tuple) or len(value) != 3:
-        raise _custom(message)
-    try:
-        low, high, step = (_finite_number(v) for v in value)
-    except PydanticCustomError:
-        raise _custom(message) from None
-    problem = _grid_problem(low, high, step)
-    if problem is not None:
-        raise _custom(f"{message}: {problem}")
-    return [low, high, step]
-
-
-def _value_list(value):
-    """A non-empty list of finite numbers."""
-    message = "must be a non-empty list of numbers (or a mapping {min, max, step})"
-    if not isinstance(value, list | tuple) or not value:
-        raise _custom(message)
-    try:
-        return [_finite_number(v) for v in value]
-    except PydanticCustomError:
-        raise _custom(message) from None
-
-
-def _grid_tag(value):
-    if isinstance(value, list | tuple):
-        return "list"
-    if isinstance(value, dict | GridRange):
-        return "mapping"
-    return None
-
-
-_GRID_ERROR = dict(custom_error_type=CUSTOM_ERROR)
-
-#: ``[min, max, step]`` or ``{min, max, step}``: an evenly spaced grid.
-RangeTriple = Annotated[
-    Union[  # noqa: UP007
-        Annotated[Annotated[list[float], PlainValidator(_range_triple)], Tag("list")],
-        Annotated[GridRange, Tag("mapping")],
-    ],
-    Discriminator(
-        _grid_tag, custom_error_message="must be [min, max, step] or a mapping {min, max, step}", **_GRID_ERROR
-    ),
-]
-
-#: A list of values, or ``{min, max, step}``.
-ValuesOrRange = Annotated[
-    Union[  # noqa: UP007
-        Annotated[Annotated[list[float], PlainValidator(_value_list)], Tag("list")],
-        Annotated[GridRange, Tag("mapping")],
-    ],
-    Discriminator(
-        _grid_tag, custom_error_message="must be a list of numbers or a mapping {min, max, step}", **_GRID_ERROR
-    ),
-]
-
-
-def grid_size(spec, triple: bool = False) -> int:
-    """How many values a :data:`ValuesOrRange` (``triple=False``) or :data:`RangeTriple` field holds."""
-    if isinstance(spec, GridRange):
-        return grid_count(spec.min, spec.max, spec.step)
-    if triple:
-        return grid_count(*spec)
-    return len(spec)
-
-
-def grid_values(spec, triple: bool = False):
-    """The values of a :data:`ValuesOrRange` (``triple=False``) or :data:`RangeTriple` field, as a numpy array.
-
-    A range's values ``min + k·step`` are rounded to 15 significant digits, so that a grid from 0 by 0.075
-    holds 0.15, not 0.15000000000000002 (float64 holds 15.9 digits: only the rounding error is removed)."""
-    if isinstance(spec, GridRange):
-        low, high, step = spec.min, spec.max, spec.step
-    elif triple:
-        low, high, step = spec
-    else:
-        return np.asarray(spec, dtype=float)
-    return np.array([float(f"{value:.15g}") for value in low + step * np.arange(grid_count(low, high, step))])
+from aerostab.constants import EARTH_MU_M3_S2, EARTH_RADIUS_M
+from aerostab.study.schema_fields import (  # noqa: F401 - re-exported: the schema's building blocks
+    CUSTOM_ERROR,
+    EPOCH_RANGE_TEXT,
+    Epoch,
+    GridRange,
+    Inertia,
+    Length3,
+    MagneticFieldName,
+    PresetName,
+    RangeTriple,
+    RatesFrame,
+    Section,
+    TableName,
+    TorqueName,
+    ValuesOrRange,
+    custom_error,
+    epoch_decimal_year,
+    grid_count,
+    grid_size,
+    grid_values,
+    option,
+    unit_of_key,
+)
 
 
 class SpacecraftSection(Section):
@@ -540,7 +233,7 @@ class EnvironmentSection(Section):
     @classmethod
     def _no_repeats(cls, torques):
         if len(set(torques)) != len(torques):
-            raise _custom("must not name a torque twice")
+            raise custom_error("must not name a torque twice")
         return torques
 
 
@@ -736,7 +429,9 @@ class StudyHeader(Section):
     @classmethod
     def _file_name_safe(cls, name):
         if not _NAME_PATTERN.match(name):
-            raise _custom("must be usable as a folder name (letters, digits, '.', '_', '-', not starting with '.')")
+            raise custom_error(
+                "must be usable as a folder name (letters, digits, '.', '_', '-', not starting with '.')"
+            )
         return name
 
 
@@ -774,174 +469,3 @@ COMMON_SECTIONS = {
 
 #: Top-level keys handled before validation (expanded into cases).
 CASE_KEYS = ("cases", "sweep")
-
-
-# --------------------------------------------------------------------------------------------
-# Checks across sections (run on whichever sections validated, so all problems show at once)
-
-
-def resolve_spacecraft_values(
-    section: SpacecraftSection, path: str = "spacecraft"
-) -> tuple[dict, list[tuple[str, str]]]:
-    """Preset values overridden by the given keys (the one place they are merged); issues
-    ``(key, message)`` for the values that neither gives.
-
-    ``path``: where the section is in the file (``spacecraft``, or e.g. ``map.spacecraft``).
-    """
-    given = {key: value for key, value in section if key != "preset" and value is not None}
-    values = {"drag_coefficient": DEFAULT_DRAG_COEFFICIENT, **PRESETS.get(section.preset, {}), **given}
-    issues = [
-        (f"{path}.{key}", f"required when no preset is given (presets: {', '.join(PRESETS)})")
-        for key in SPACECRAFT_KEYS
-        if key not in values
-    ]
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}, issues
-
-
-def resolve_spacecraft(
-    section: SpacecraftSection, path: str = "spacecraft"
-) -> tuple[SpacecraftSection | None, list[tuple[str, str]]]:
-    """A spacecraft section resolved and checked once: ``(the section with every value filled in,
-    [])``, or ``(None, issues)`` for missing values or values without physical sense
-    (:func:`aerostab.spacecraft_values.check_spacecraft_values`). The loader applies it to the
-    study's ``spacecraft``; :func:`aerostab.study.build.build_spacecraft` then only constructs.
-    """
-    values, issues = resolve_spacecraft_values(section, path)
-    if not issues:
-        try:
-            check_spacecraft_values(**values)
-        except SpacecraftError as error:
-            reason = error.reason
-            if "got" not in reason:
-                reason += f", got {format_value(values[error.field])}"
-            issues.append((f"{path}.{error.field}", reason))
-    if issues:
-        return None, issues
-    return section.model_copy(update=values), []
-
-
-def spacecraft_issues(section: SpacecraftSection, path: str = "spacecraft") -> list[tuple[str, str]]:
-    """The issues of :func:`resolve_spacecraft` (for a spacecraft inside a kind's section)."""
-    return resolve_spacecraft(section, path)[1]
-
-
-def resolved_spacecraft_section(section: SpacecraftSection) -> SpacecraftSection:
-    """The section with every value filled in from its preset (assumes :func:`spacecraft_issues` found none)."""
-    values, _ = resolve_spacecraft_values(section)
-    return section.model_copy(update=values)
-
-
-def atmosphere_range_km(atmosphere) -> tuple[float, float]:
-    """Altitude interval [km] on which the chosen atmosphere is defined."""
-    low_m, high_m = table_altitude_range_m(atmosphere) if isinstance(atmosphere, str) else EXPONENTIAL_ALTITUDE_RANGE_M
-    return low_m / 1e3, high_m / 1e3
-
-
-def altitude_issues(path: str, altitudes_km, atmosphere, indexed: bool = True) -> list[tuple[str, str]]:
-    """Issues for altitudes [km] outside 100-1200 km or outside the atmosphere's range.
-
-    ``indexed``: the key holds a list, so each issue names the item (``path[3]``).
-    """
-    low, high = atmosphere_range_km(atmosphere)
-    low, high = max(low, 100.0), min(high, 1200.0)
-    which = atmosphere if isinstance(atmosphere, str) else "exponential"
-    issues = []
-    for index, altitude in enumerate(altitudes_km):
-        if not low <= altitude <= high:
-            issues.append(
-                (
-                    f"{path}[{index}]" if indexed else path,
-                    f"must be between {format_value(low)} and {format_value(high)} "
-                    f"for atmosphere {which!r} (outside its range), got {format_value(float(altitude))}",
-                )
-            )
-    return issues
-
-
-def grid_altitude_issues(path: str, spec, atmosphere, triple: bool = False) -> list[tuple[str, str]]:
-    """:func:`altitude_issues` for a grid field: each listed value, or the ends of a range.
-
-    ``spec`` is a :data:`ValuesOrRange` (``triple=False``) or a :data:`RangeTriple`.
-    """
-    if isinstance(spec, GridRange):
-        return altitude_issues(f"{path}.min", [spec.min], atmosphere, indexed=False) + altitude_issues(
-            f"{path}.max", [spec.max], atmosphere, indexed=False
-        )
-    if triple:
-        return altitude_issues(f"{path}[0]", [spec[0]], atmosphere, indexed=False) + altitude_issues(
-            f"{path}[1]", [spec[1]], atmosphere, indexed=False
-        )
-    return altitude_issues(path, spec, atmosphere)
-
-
-def magnetic_issues(sections: dict, taken=None) -> list[tuple[str, str]]:
-    """The magnetic torques against the field and the sections that configure them.
-
-    ``taken``: the section names the study's kind has (``None``: do not check that the rods
-    section exists).
-    """
-    issues = []
-    environment = sections.get("environment")
-    if environment is None:
-        return issues
-    magnetic = [name for name in environment.torques if name in MAGNETIC_TORQUE_NAMES]
-    if magnetic and environment.magnetic_field == "none":
-        issues.append(
-            (
-                "environment.magnetic_field",
-                f"the torques {', '.join(magnetic)} need a geomagnetic field ('dipole' or 'igrf'), got 'none'",
-            )
-        )
-    if "hysteresis_rods" in environment.torques and taken is not None and "rods" not in taken:
-        issues.append(
-            (
-                "environment.torques",
-                "'hysteresis_rods' needs a rods section, which only the kinds bdot, hysteresis and resonance take",
-            )
-        )
-    dipole = environment.residual_dipole_A_m2
-    if (dipole.x, dipole.y, dipole.z) != (0.0, 0.0, 0.0) and "residual_dipole" not in environment.torques:
-        issues.append(
-            (
-                "environment.residual_dipole_A_m2",
-                "is set but does not act: add 'residual_dipole' to environment.torques, got "
-                f"{format_value(dipole.model_dump())}",
-            )
-        )
-    return issues
-
-
-def semantic_issues(sections: dict, taken=None) -> list[tuple[str, str]]:
-    """Checks that involve several keys or the physics; ``sections`` maps name → validated section.
-
-    ``taken``: the names of the sections of the study's model (for checks that depend on them).
-    The spacecraft is checked where it is resolved (:func:`resolve_spacecraft`, by the loader).
-    """
-    issues = []
-    orbit, environment = sections.get("orbit"), sections.get("environment")
-    if orbit is not None and environment is not None:
-        issues += altitude_issues("orbit.altitude_km", [orbit.altitude_km], environment.atmosphere, indexed=False)
-    issues += magnetic_issues(sections, taken)
-    initial = sections.get("initial")
-    if initial is not None and initial.rates.law == "tumbling" and initial.rates.direction == "fixed":
-        axis = initial.rates.axis
-        if math.hypot(axis.x, axis.y, axis.z) < 1e-6:
-            issues.append(
-                (
-                    "initial.rates.axis",
-                    "must be at least 1e-6 long when direction is fixed (it is normalised), got "
-                    f"{format_value(axis.model_dump())}",
-                )
-            )
-    simulation = sections.get("simulation")
-    if isinstance(simulation, SimulationSection):
-        for key in ("step_s", "output_step_s"):
-            value = getattr(simulation, key)
-            if value > simulation.horizon_s:
-                issues.append(
-                    (
-                        f"simulation.{key}",
-                        f"must be at most horizon_s = {format_value(simulation.horizon_s)}, got {format_value(value)}",
-                    )
-                )
-    return issues

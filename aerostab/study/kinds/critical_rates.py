@@ -18,13 +18,13 @@ import math
 
 import numpy as np
 
+from aerostab.study.cross_checks import grid_altitude_issues
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.limits import SizeEstimate
 from aerostab.study.schema import (
     MAX_RATE_DEG_S,
     Section,
     ValuesOrRange,
-    grid_altitude_issues,
     grid_size,
     grid_values,
     option,

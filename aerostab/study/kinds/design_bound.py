@@ -23,6 +23,7 @@ import numpy as np
 from pydantic import Field
 
 from aerostab.spacecraft_values import MAX_INERTIA_KG_M2
+from aerostab.study.cross_checks import altitude_issues, grid_altitude_issues
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.limits import SizeEstimate
 from aerostab.study.schema import (
@@ -30,8 +31,6 @@ from aerostab.study.schema import (
     GridRange,
     Section,
     ValuesOrRange,
-    altitude_issues,
-    grid_altitude_issues,
     grid_size,
     grid_values,
     option,

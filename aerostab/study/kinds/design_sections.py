@@ -13,6 +13,7 @@ import numpy as np
 
 from aerostab.design.variables import INERTIA_AXES, RATE_LAW_OF_VARIABLE, VARIABLES, variable_issues
 from aerostab.spacecraft_values import SpacecraftError, check_spacecraft_values
+from aerostab.study.cross_checks import altitude_issues, resolve_spacecraft_values
 from aerostab.study.errors import format_value
 from aerostab.study.schema import (
     MAX_CHUNK_SIZE,
@@ -20,9 +21,7 @@ from aerostab.study.schema import (
     MAX_REALISATIONS,
     MAX_SEED,
     Section,
-    altitude_issues,
     option,
-    resolve_spacecraft_values,
 )
 
 #: Most design variables (forward mode carries one tangent per variable through every lane).

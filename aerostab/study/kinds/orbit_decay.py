@@ -25,16 +25,14 @@ from typing import Literal
 import numpy as np
 
 from aerostab.constants import DEFAULT_DRAG_COEFFICIENT
+from aerostab.study.cross_checks import altitude_issues, resolved_spacecraft_section, spacecraft_issues
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.kinds.values import nan_if_none
 from aerostab.study.limits import SizeEstimate
 from aerostab.study.schema import (
     Section,
     SpacecraftSection,
-    altitude_issues,
     option,
-    resolved_spacecraft_section,
-    spacecraft_issues,
 )
 
 

@@ -21,18 +21,16 @@ import functools
 
 import numpy as np
 
+from aerostab.study.cross_checks import grid_altitude_issues, resolved_spacecraft_section, spacecraft_issues
 from aerostab.study.kinds.base import KindOutputs, RunContext, StudyKind
 from aerostab.study.limits import SizeEstimate
 from aerostab.study.schema import (
     RangeTriple,
     Section,
     SpacecraftSection,
-    grid_altitude_issues,
     grid_size,
     grid_values,
     option,
-    resolved_spacecraft_section,
-    spacecraft_issues,
 )
 
 
