@@ -178,8 +178,8 @@ def _command_run(args, argv) -> int:
             if executor is not None and not executor.started:
                 print(
                     f"aerostab: --cluster: the {run.summary['kind']} kind ran in this process "
-                    "(the chunks of alpha_max_cdf, resonance_map, bdot, hysteresis, of design_optimisation's "
-                    "verification and boundary map and of bdot_synthesis's verification run on a cluster)",
+                    "(the chunks of alpha_max_cdf, design_optimisation, resonance_map, bdot, hysteresis and of "
+                    "bdot_synthesis's verification run on a cluster)",
                     file=sys.stderr,
                 )
             elif multihost:

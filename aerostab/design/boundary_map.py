@@ -4,11 +4,11 @@ point by point as chunk tasks of an executor (``--cluster``, else this process).
 Each point is the design problem's own Monte Carlo (:class:`aerostab.design.problem.DesignProblem`:
 the common realisations of the map's seed, no tangents) counted with the exact indicator
 (:func:`aerostab.design.requirement.exact_probability`). :class:`BoundaryMapJob` is a chunk job
-whose "realisations" are the grid's points: an executor builds the problem once per process
-(:meth:`~BoundaryMapJob.place`, its schedule and placed model kept for every point) and evaluates
-the points of each chunk. The problem's chunk size is the driver's, so every process integrates
-the same realisations in the same chunks; each lane is the same scalar program whatever the
-device count (:mod:`aerostab.montecarlo.ensemble`), so the map is the same on a cluster.
+whose "realisations" are the grid's points: a worker rebuilds the problem once (when it unpickles
+the job; its schedule and placed model kept for every point) and evaluates the points of each chunk.
+The problem's chunk size is the driver's, so every process integrates the same realisations in the
+same chunks; each lane is the same scalar program whatever the device count
+(:mod:`aerostab.montecarlo.ensemble`), so the map is the same on a cluster.
 """
 
 import dataclasses
@@ -17,39 +17,21 @@ import numpy as np
 
 from aerostab.design.problem import DesignProblem
 from aerostab.design.requirement import exact_probability
-from aerostab.dynamics import AttitudeModel
-from aerostab.montecarlo.dispersions import TipOff
 from aerostab.montecarlo.ensemble import Chunk, InProcess, realisation_mesh
-from aerostab.simulate import Integrator
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class BoundaryMapJob:
-    """The grid's points as a chunk job (picklable): ``values`` (points, variables) in study units."""
+    """The grid's points as a chunk job (picklable: the problem travels as its constructor's arguments,
+    :meth:`aerostab.design.problem.DesignProblem.__reduce__`): ``values`` (points, variables) in study units."""
 
-    model: AttitudeModel
-    tip_off: TipOff
-    keys: tuple[str, ...]
-    seed: int
-    realisations: int
-    horizon_s: float
-    integrator: Integrator
-    problem_chunk_size: int
+    problem: DesignProblem
     values: np.ndarray
     alpha_star_deg: float
     chunk_size: int = 1  # points per task
 
     def place(self, mesh) -> DesignProblem:
-        return DesignProblem(
-            self.model,
-            self.tip_off,
-            self.keys,
-            self.seed,
-            self.realisations,
-            self.horizon_s,
-            self.integrator,
-            self.problem_chunk_size,
-        )
+        return self.problem
 
     def batch_lanes(self, n_devices: int) -> int:
         return 1

@@ -23,7 +23,9 @@ at 2700 s). Forward mode is what the optimiser uses.
 
 Chunks: the realisations run in :func:`aerostab.montecarlo.ensemble.schedule`'s order (sorted by
 tip-off rate) in chunks of one fixed lane count, sharded over the local devices as the ensemble
-is (``shard_map``, one loop per device); one compiled program serves every design and chunk.
+is (``shard_map``, one loop per device); one compiled program serves every design and chunk. With
+an ``executor`` (``--cluster``) each chunk of an evaluation is a task (:class:`DesignChunkJob`), and
+the optimiser gets the same arrays bit for bit.
 """
 
 import dataclasses
@@ -42,6 +44,7 @@ from aerostab.dynamics import AttitudeModel, initial_state
 from aerostab.montecarlo.dispersions import RayleighRates, TipOff, UniformRates, realisation_key
 from aerostab.montecarlo.ensemble import (
     REALISATION_AXIS,
+    Chunk,
     choose_chunk_size,
     realisation_mesh,
     schedule,
@@ -184,6 +187,9 @@ class DesignProblem:
     integrator: Integrator = Integrator()
     chunk_size: int | None = None
     realisation_orbits_simulated: float = 0.0
+    #: Where the chunks of an evaluation run (``--cluster``: a chunk executor, each chunk a
+    #: :class:`DesignChunkJob` task); ``None``: in this process. The same bits either way.
+    executor: object = None
 
     def __post_init__(self):
         require_x64()
@@ -193,7 +199,6 @@ class DesignProblem:
         n_devices = self._mesh.devices.size
         self.chunk_size = problem_chunk_size(self.n_realisations, n_devices, self.chunk_size)
         self._lanes = whole_vector_lanes(-(-self.chunk_size // n_devices)) * n_devices
-        self._order = schedule(self.tip_off, self.seed, self.n_realisations, self.chunk_size)
         self._to_si = np.array([VARIABLES[key].to_si for key in self.keys])
         orbit = self.model.environment.orbit
         radius = float(orbit.earth_radius_m) + float(orbit.altitude_m)
@@ -202,40 +207,100 @@ class DesignProblem:
         dynamic, static = eqx.partition((self.model, self.tip_off), eqx.is_array)
         self._placed = eqx.combine(jax.device_put(dynamic, replicated), static)
 
+    def __reduce__(self):
+        """Pickled as its constructor's arguments at the resolved chunk size: an executor's worker rebuilds it
+        on its own devices (its mesh, placed arrays and executor stay behind)."""
+        arguments = (self.model, self.tip_off, self.keys, self.seed, self.n_realisations, self.horizon_s)
+        return (DesignProblem, (*arguments, self.integrator, self.chunk_size))
+
+    @functools.cached_property
+    def _order(self) -> np.ndarray:
+        """The realisations in :func:`~aerostab.montecarlo.ensemble.schedule`'s order (computed on first use:
+        a worker's problem gets its chunks' indices and never needs it)."""
+        return schedule(self.tip_off, self.seed, self.n_realisations, self.chunk_size)
+
     @functools.cached_property
     def _seed(self):
         return jax.device_put(np.asarray(self.seed, dtype=np.int64), NamedSharding(self._mesh, PartitionSpec()))
 
     def evaluate(self, values, *, jacobian: bool = True) -> Evaluation:
-        """``cos α_max`` of every realisation at the design ``values`` (study units), with its Jacobian."""
+        """``cos α_max`` of every realisation at the design ``values`` (study units), with its Jacobian;
+        the chunks in this process, or as tasks of :attr:`executor`."""
         start = time.perf_counter()
         values = np.asarray(values, dtype=float).reshape(len(self.keys))
-        values_si = jax.device_put(values * self._to_si, NamedSharding(self._mesh, PartitionSpec()))
         n, k = self.n_realisations, len(self.keys)
         cos_alpha = np.empty(n)
         failed = np.empty(n, dtype=bool)
         jac = np.empty((n, k)) if jacobian else None
-        model, tip_off = self._placed
-        lanes_sharding = NamedSharding(self._mesh, PartitionSpec(REALISATION_AXIS))
-        for start_position in range(0, n, self.chunk_size):
-            indices = self._order[start_position : start_position + self.chunk_size]
-            count = len(indices)
-            padded = np.concatenate([indices, np.full(self._lanes - count, indices[-1], dtype=indices.dtype)])
-            c, dc, bad = _chunk_sharded_jit(
-                self._mesh,
-                model,
-                tip_off,
-                self._seed,
-                jax.device_put(padded, lanes_sharding),
-                values_si,
-                self.keys,
-                float(self.horizon_s),
-                self.integrator,
-                jacobian,
-            )
-            cos_alpha[indices] = np.asarray(c)[:count]
-            failed[indices] = np.asarray(bad)[:count]
+        chunks = [
+            Chunk(a, min(a + self.chunk_size, n), self._order[a : a + self.chunk_size])
+            for a in range(0, n, self.chunk_size)
+        ]
+        if self.executor is None:
+            parts = ((chunk, self.chunk_outputs(values, chunk.indices, jacobian)) for chunk in chunks)
+        else:
+            parts = self.executor.map_chunks(DesignChunkJob(self, values, jacobian), chunks)
+        for chunk, part in parts:
+            cos_alpha[chunk.indices] = part["cos_alpha_max"]
+            failed[chunk.indices] = part["failed"]
             if jacobian:
-                jac[indices] = np.asarray(dc)[:count] * self._to_si  # per unit of the study's units
+                jac[chunk.indices] = part["jacobian"]
         self.realisation_orbits_simulated += n * float(self.horizon_s) / self.orbit_period_s
         return Evaluation(values, cos_alpha, jac, failed, time.perf_counter() - start)
+
+    def chunk_outputs(self, values, indices, jacobian: bool) -> dict[str, np.ndarray]:
+        """One chunk: ``cos_alpha_max``, ``failed`` and (with ``jacobian``) ``jacobian`` [per study unit] of
+        realisations ``indices`` (at most :attr:`chunk_size`) at the design ``values``, on this process's mesh."""
+        values_si = jax.device_put(
+            np.asarray(values, dtype=float) * self._to_si, NamedSharding(self._mesh, PartitionSpec())
+        )
+        model, tip_off = self._placed
+        count = len(indices)
+        padded = np.concatenate([indices, np.full(self._lanes - count, indices[-1], dtype=np.asarray(indices).dtype)])
+        c, dc, bad = _chunk_sharded_jit(
+            self._mesh,
+            model,
+            tip_off,
+            self._seed,
+            jax.device_put(padded, NamedSharding(self._mesh, PartitionSpec(REALISATION_AXIS))),
+            values_si,
+            self.keys,
+            float(self.horizon_s),
+            self.integrator,
+            jacobian,
+        )
+        out = {"cos_alpha_max": np.asarray(c)[:count], "failed": np.asarray(bad)[:count]}
+        if jacobian:
+            out["jacobian"] = np.asarray(dc)[:count] * self._to_si  # per unit of the study's units
+        return out
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class DesignChunkJob:
+    """One evaluation of a :class:`DesignProblem` as chunk tasks (picklable: the problem travels as its
+    constructor's arguments at the driver's chunk size, :meth:`DesignProblem.__reduce__`, and a worker
+    rebuilds it on its own devices). Each chunk is :meth:`DesignProblem.chunk_outputs`; per lane the
+    program is the same scalar code whatever the device count, so the arrays are the driver's bit for bit."""
+
+    problem: DesignProblem
+    values: np.ndarray
+    jacobian: bool
+
+    @property
+    def chunk_size(self) -> int:
+        return int(self.problem.chunk_size)
+
+    def place(self, mesh) -> DesignProblem:
+        return self.problem
+
+    def batch_lanes(self, n_devices: int) -> int:
+        return self.chunk_size
+
+    def output_fields(self) -> dict[str, tuple[tuple, type]]:
+        fields = {"cos_alpha_max": ((), np.float64), "failed": ((), np.bool_)}
+        if self.jacobian:
+            fields["jacobian"] = ((len(self.problem.keys),), np.float64)
+        return fields
+
+    def run_chunk(self, problem: DesignProblem, indices, lanes: int) -> dict[str, np.ndarray]:
+        return problem.chunk_outputs(self.values, np.asarray(indices, dtype=np.int64), self.jacobian)

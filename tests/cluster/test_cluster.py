@@ -1,8 +1,8 @@
 """``--cluster`` on a local Dask cluster of 2 worker processes: the same bits as one process, a killed
 worker retried, an interrupted driver resumed, one compilation per worker, the cases of a sweep at
-once, the roll rates of a resonance map, the groups of a magnetic kind, the points of a design map.
-The reference is always the same study run in this process (the single-process path), never recorded
-outputs.
+once, the roll rates of a resonance map, the groups of a magnetic kind, the points of a design map,
+a design gradient. The reference is always the same study run in this process (the single-process
+path), never recorded outputs.
 
 The cluster scenarios share one cluster and run in one test function: pytest-xdist's worksteal
 scheduler (the suite's ``-n auto``) may split a module's tests over its workers, and each would then
@@ -267,6 +267,28 @@ def check_design_map(cluster):
     assert there["probability"].tobytes() == here["probability"].tobytes()
 
 
+def check_design_gradients(cluster):
+    """(i) an evaluation of the design optimiser (values and forward-mode Jacobian) as chunk tasks, each
+    worker's design problem on its own devices: the arrays of one process, bit for bit (the model, keys
+    and lanes of tests/design/test_design_gradients.py)."""
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "design"))
+    from test_design_gradients import KEYS, STUDY, VALUES
+
+    from aerostab.design.problem import DesignProblem
+    from aerostab.study import load_study
+    from aerostab.study.build import build_integrator, build_model, build_tip_off
+
+    study = load_study(STUDY).cases[0].study
+    model, tip_off, integrator = build_model(study), build_tip_off(study.initial), build_integrator(study.simulation)
+    arguments = (model, tip_off, KEYS, 7, 512, 1200.0, integrator, 256)
+    here = DesignProblem(*arguments).evaluate(VALUES)
+    before = len(cluster.tasks)
+    there = DesignProblem(*arguments, executor=cluster).evaluate(VALUES)
+    assert len(cluster.tasks) - before == 2
+    assert there.cos_alpha_max.tobytes() == here.cos_alpha_max.tobytes()
+    assert there.jacobian.tobytes() == here.jacobian.tobytes() and np.array_equal(there.failed, here.failed)
+
+
 def test_cluster_runs_give_the_bits_of_one_process(tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
     reference = samples(aerostab.run_study(copy.deepcopy(STUDY), out=tmp_path / "reference").out_dir)
@@ -282,6 +304,7 @@ def test_cluster_runs_give_the_bits_of_one_process(tmp_path, capsys, monkeypatch
         check_resonance_map(cluster, tmp_path)
         check_magnetic(cluster, tmp_path)
         check_design_map(cluster)
+        check_design_gradients(cluster)
     assert not cluster.started
 
 

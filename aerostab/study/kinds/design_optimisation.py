@@ -19,10 +19,9 @@ Per case (see docs/design.md for the method and its measurements):
 5. with ``boundary_map.points`` (two variables): the exact P on a grid, for the figure (the
    design problem's Monte Carlo of the map's seed at each point, :mod:`aerostab.design.boundary_map`).
 
-With ``--cluster`` the chunks of the verifications and the map's points run on the cluster; the
-optimiser's gradients run in the driver. Each finished case is kept in the run's checkpoint folder,
-so ``aerostab run --resume`` after an interruption loads the finished cases and runs only the
-others.
+With ``--cluster`` the chunks of the optimiser's evaluations, of the verifications and the map's
+points run on the cluster. Each finished case is kept in the run's checkpoint folder, so ``aerostab
+run --resume`` after an interruption loads the finished cases and runs only the others.
 """
 
 import math

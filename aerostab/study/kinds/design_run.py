@@ -109,6 +109,7 @@ def run_design_case(case, context) -> dict:
         horizon,
         integrator,
         optimiser.chunk_size,
+        executor=context.executor,  # each evaluation's chunks (values and gradients) run on --cluster when given
     )
     show = _show(context)
     result, history = None, []
@@ -206,8 +207,7 @@ def _boundary_map(study, model, tip_off, keys, lower, upper, integrator, show: b
     design problem's Monte Carlo of the map's seed at each point, the points as tasks of ``executor``
     (``--cluster``; :mod:`aerostab.design.boundary_map`)."""
     from aerostab.design.boundary_map import BoundaryMapJob, boundary_map_probabilities
-    from aerostab.design.problem import problem_chunk_size
-    from aerostab.montecarlo.ensemble import realisation_mesh
+    from aerostab.design.problem import DesignProblem
 
     settings = study.design.boundary_map
     if not settings.points:
@@ -215,18 +215,17 @@ def _boundary_map(study, model, tip_off, keys, lower, upper, integrator, show: b
     x = np.linspace(lower[0], upper[0], settings.points)
     y = np.linspace(lower[1], upper[1], settings.points)
     grid_y, grid_x = np.meshgrid(y, x, indexing="ij")  # rows: the second variable, columns: the first
-    job = BoundaryMapJob(
-        model=model,
-        tip_off=tip_off,
-        keys=tuple(keys),
-        seed=int(settings.seed),
-        realisations=int(settings.realisations),
-        horizon_s=float(study.design.requirement.horizon_s),
-        integrator=integrator,
-        problem_chunk_size=problem_chunk_size(int(settings.realisations), int(realisation_mesh().devices.size)),
-        values=np.column_stack([grid_x.reshape(-1), grid_y.reshape(-1)]),
-        alpha_star_deg=float(study.design.requirement.alpha_star_deg),
+    problem = DesignProblem(
+        model,
+        tip_off,
+        tuple(keys),
+        int(settings.seed),
+        int(settings.realisations),
+        float(study.design.requirement.horizon_s),
+        integrator,
     )
+    values = np.column_stack([grid_x.reshape(-1), grid_y.reshape(-1)])
+    job = BoundaryMapJob(problem, values, float(study.design.requirement.alpha_star_deg))
     with tqdm(total=x.size * y.size, desc="boundary map", unit="point", file=sys.stderr, disable=not show) as bar:
         probability = boundary_map_probabilities(job, executor, on_point=bar.update)
     return dict(x=x, y=y, probability=probability.reshape(len(y), len(x)), realisations=int(settings.realisations))
