@@ -24,8 +24,9 @@ at 2700 s). Forward mode is what the optimiser uses.
 Chunks: the realisations run in :func:`aerostab.montecarlo.ensemble.schedule`'s order (sorted by
 tip-off rate) in chunks of one fixed lane count, sharded over the local devices as the ensemble
 is (``shard_map``, one loop per device); one compiled program serves every design and chunk. With
-an ``executor`` (``--cluster``) each chunk of an evaluation is a task (:class:`DesignChunkJob`), and
-the optimiser gets the same arrays bit for bit.
+an ``executor`` (``--cluster``) each chunk of an evaluation is a task (:class:`DesignChunkJob`): the
+same values bit for bit, the same Jacobian where the workers have the driver's device count (else
+within 5e-13, so the optimiser's path may differ in its 16th digit).
 """
 
 import dataclasses
@@ -279,8 +280,11 @@ class DesignProblem:
 class DesignChunkJob:
     """One evaluation of a :class:`DesignProblem` as chunk tasks (picklable: the problem travels as its
     constructor's arguments at the driver's chunk size, :meth:`DesignProblem.__reduce__`, and a worker
-    rebuilds it on its own devices). Each chunk is :meth:`DesignProblem.chunk_outputs`; per lane the
-    program is the same scalar code whatever the device count, so the arrays are the driver's bit for bit."""
+    rebuilds it on its own devices). Each chunk is :meth:`DesignProblem.chunk_outputs`. ``cos α_max``
+    is the driver's bit for bit whatever the worker's device count; the Jacobian is when the worker
+    has the driver's device count, and otherwise differs in the last bits (measured: at most 4.5e-13,
+    in 4173 of 10⁴ lanes of the worked example, 1 against 2 CPU devices): XLA partitions the tangent
+    arithmetic of the ``shard_map`` differently, as it did the ensemble's draw."""
 
     problem: DesignProblem
     values: np.ndarray
