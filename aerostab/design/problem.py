@@ -159,13 +159,6 @@ class Evaluation:
     wall_time_s: float
 
 
-def problem_chunk_size(n_realisations: int, n_devices: int, chunk_size: int | None = None) -> int:
-    """Lanes per chunk of a :class:`DesignProblem` on ``n_devices``: ``chunk_size``, or the ensemble's
-    choice capped at :data:`DEFAULT_CHUNK_SIZE`, rounded down to a multiple of the device count."""
-    chunk = chunk_size or min(DEFAULT_CHUNK_SIZE, choose_chunk_size(n_realisations, n_devices))
-    return max(n_devices, chunk // n_devices * n_devices)
-
-
 @dataclasses.dataclass(eq=False)
 class DesignProblem:
     """A model, a tip-off law and n realisations whose α_max is evaluated at designs ``θ``.
@@ -189,7 +182,8 @@ class DesignProblem:
     chunk_size: int | None = None
     realisation_orbits_simulated: float = 0.0
     #: Where the chunks of an evaluation run (``--cluster``: a chunk executor, each chunk a
-    #: :class:`DesignChunkJob` task); ``None``: in this process. The same bits either way.
+    #: :class:`DesignChunkJob` task); ``None``: in this process. The same values either way; the same
+    #: Jacobian where the executor's workers have this process's device count (:class:`DesignChunkJob`).
     executor: object = None
 
     def __post_init__(self):
@@ -198,7 +192,8 @@ class DesignProblem:
         self.integrator = dataclasses.replace(self.integrator, until_horizon=True)
         self._mesh = realisation_mesh()
         n_devices = self._mesh.devices.size
-        self.chunk_size = problem_chunk_size(self.n_realisations, n_devices, self.chunk_size)
+        chunk = self.chunk_size or min(DEFAULT_CHUNK_SIZE, choose_chunk_size(self.n_realisations, n_devices))
+        self.chunk_size = max(n_devices, chunk // n_devices * n_devices)
         self._lanes = whole_vector_lanes(-(-self.chunk_size // n_devices)) * n_devices
         self._to_si = np.array([VARIABLES[key].to_si for key in self.keys])
         orbit = self.model.environment.orbit

@@ -10,6 +10,7 @@ import textwrap
 
 import numpy as np
 import pytest
+from recording_executor import RecordingExecutor
 
 from aerostab.design.boundary_map import BoundaryMapJob, boundary_map_probabilities
 from aerostab.design.problem import DesignProblem
@@ -80,20 +81,6 @@ def test_the_design_problem_gives_the_same_bits_on_two_devices():
     assert done.stdout.strip().splitlines()[-1] == here.tobytes().hex()
 
 
-class Recording:
-    """In this process, counting the chunks and keeping the jobs it is given (as a cluster executor receives them)."""
-
-    def __init__(self):
-        from aerostab.montecarlo.ensemble import InProcess, realisation_mesh
-
-        self.inner, self.chunks, self.jobs = InProcess(realisation_mesh()), 0, []
-
-    def map_chunks(self, job, chunks):
-        self.chunks += len(chunks)
-        self.jobs.append(job)
-        yield from self.inner.map_chunks(job, chunks)
-
-
 def test_an_evaluation_as_tasks_gives_the_in_process_values_and_jacobian():
     """The model, keys and lanes of tests/design/test_design_gradients.py (its compiled program), two chunks."""
     import pickle
@@ -107,7 +94,7 @@ def test_an_evaluation_as_tasks_gives_the_in_process_values_and_jacobian():
     study = load_study(GRADIENT_STUDY).cases[0].study
     model, tip_off, integrator = build_model(study), build_tip_off(study.initial), build_integrator(study.simulation)
     arguments = (model, tip_off, GRADIENT_KEYS, 7, 512, 1200.0, integrator, 256)
-    here, executor = DesignProblem(*arguments), Recording()
+    here, executor = DesignProblem(*arguments), RecordingExecutor()
     there = DesignProblem(*arguments, executor=executor)
     expected, got = (p.evaluate(GRADIENT_VALUES) for p in (here, there))  # (without the Jacobian: the map's test)
     assert got.cos_alpha_max.tobytes() == expected.cos_alpha_max.tobytes()

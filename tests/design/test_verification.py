@@ -2,9 +2,9 @@
 bits of the in-process run, and its probability is the plain count of α_max < α* with its interval."""
 
 import numpy as np
+from recording_executor import RecordingExecutor
 
 from aerostab.design.verification import verify_design
-from aerostab.montecarlo.ensemble import InProcess, realisation_mesh
 from aerostab.montecarlo.statistics import clopper_pearson
 from aerostab.simulate import Integrator
 from aerostab.study import load_study
@@ -22,18 +22,6 @@ STUDY = {
 }
 
 
-class Recording(InProcess):
-    """In this process, counting the chunks it is given (as a cluster executor would receive them)."""
-
-    def __init__(self):
-        super().__init__(realisation_mesh())
-        self.chunks = 0
-
-    def map_chunks(self, job, chunks):
-        self.chunks += len(chunks)
-        yield from super().map_chunks(job, chunks)
-
-
 def test_the_verification_runs_on_the_executor_with_the_same_bits():
     study = load_study(STUDY).cases[0].study
     model, tip_off = build_model(study), build_tip_off(study.initial)
@@ -41,7 +29,7 @@ def test_the_verification_runs_on_the_executor_with_the_same_bits():
         alpha_star_deg=60.0, p_star=0.5, horizon_s=600.0, integrator=Integrator(4.0), realisations=64, seed=9
     )
     here = verify_design(model, tip_off, ("spacecraft.cp_offset_m",), (0.055,), **options)
-    executor = Recording()
+    executor = RecordingExecutor()
     there = verify_design(model, tip_off, ("spacecraft.cp_offset_m",), (0.055,), executor=executor, **options)
     assert executor.chunks >= 1
     here.pop("wall_time_s"), there.pop("wall_time_s")

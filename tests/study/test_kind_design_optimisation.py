@@ -13,6 +13,7 @@ import sys
 import numpy as np
 import pytest
 import yaml
+from recording_executor import RecordingExecutor
 from study_issues import study_issues as _issues
 
 import aerostab
@@ -221,23 +222,10 @@ def test_two_variables_with_a_boundary_map(tmp_path):
     p = table["probability"].reshape(4, 4)  # rows: J_n, columns: Δx
     assert np.all(np.diff(p, axis=1) >= 0) and np.all(np.diff(p, axis=0) <= 0)
     assert (tmp_path / "out" / "design_optimisation.png").is_file()
-    _check_the_map_against_the_design_problem(study, table)
+    _check_the_map_against_a_plain_ensemble(study, table)
 
 
-class _Recording:
-    """An in-process executor that counts the chunks it is given (as a cluster executor would receive them)."""
-
-    def __init__(self):
-        from aerostab.montecarlo.ensemble import InProcess, realisation_mesh
-
-        self.inner, self.chunks = InProcess(realisation_mesh()), 0
-
-    def map_chunks(self, job, chunks):
-        self.chunks += len(chunks)
-        yield from self.inner.map_chunks(job, chunks)
-
-
-def _check_the_map_against_the_design_problem(study, table):
+def _check_the_map_against_a_plain_ensemble(study, table):
     """The map's counts (the design problem's program, one Monte Carlo per point) against the ensemble
     engine's plain Monte Carlo of the same realisations at each point (verify_design, another compiled
     integration): equal within one realisation per point. Its points as tasks of an executor: the same bits."""
@@ -265,7 +253,7 @@ def _check_the_map_against_the_design_problem(study, table):
             seed=settings.seed,
         )
         assert abs(probability - plain["probability"]) * settings.realisations <= 1, (x_value, y_value)
-    executor = _Recording()
+    executor = RecordingExecutor()
     bounds = [resolved.design.variables[key] for key in keys]
     lower, upper = np.array([b.min for b in bounds]), np.array([b.max for b in bounds])
     on_tasks = _boundary_map(resolved, model, tip_off, keys, lower, upper, integrator, False, executor)

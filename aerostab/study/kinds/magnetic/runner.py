@@ -238,12 +238,17 @@ def _chunk_shapes(count: int, n_first: int) -> dict[str, tuple]:
 class _Group:
     """Cases that share a model, controller and cyclogram: their lanes run in the same chunks."""
 
-    members: list[int]
     job: DetumblingJob
-    n_real: int
     rates_deg_s: list[np.ndarray]
-    chunk: int
     directory: Path | None
+
+    @property
+    def members(self) -> tuple[int, ...]:
+        return self.job.members
+
+    @property
+    def n_real(self) -> int:
+        return self.job.n_real
 
     @property
     def n_lanes(self) -> int:
@@ -251,7 +256,8 @@ class _Group:
 
     @property
     def bounds(self) -> list[tuple[int, int]]:
-        return [(start, min(start + self.chunk, self.n_lanes)) for start in range(0, self.n_lanes, self.chunk)]
+        chunk = self.job.chunk_size
+        return [(start, min(start + chunk, self.n_lanes)) for start in range(0, self.n_lanes, chunk)]
 
 
 def _prepare_group(cases, members, position: int, context, kind_name: str) -> _Group:
@@ -309,9 +315,7 @@ def _prepare_group(cases, members, position: int, context, kind_name: str) -> _G
         n_real=n_real,
         members=tuple(members),
     )
-    return _Group(
-        members=list(members), job=job, n_real=n_real, rates_deg_s=rate_parts, chunk=chunk, directory=directory
-    )
+    return _Group(job=job, rates_deg_s=rate_parts, directory=directory)
 
 
 def _load_group_chunk(group: _Group, start: int, stop: int) -> dict:
